@@ -1,0 +1,1 @@
+"""Controllers: solvers of the per-step program behind one interface."""

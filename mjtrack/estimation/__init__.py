@@ -1,0 +1,5 @@
+"""State estimation of the targets."""
+
+from mjtrack.estimation.filter import TeamKalmanFilter
+
+__all__ = ["TeamKalmanFilter"]

@@ -1,0 +1,74 @@
+"""The team Kalman filter (MODEL.md §4): one filter per target, P = P_1 ⊕ … ⊕ P_M.
+
+Built on filterpy's functional ``predict``/``update``; filterpy's update is the Joseph form
+P = (I − KH) P⁻ (I − KH)ᵀ + K R Kᵀ, which keeps P symmetric positive definite.
+"""
+
+import numpy as np
+from filterpy.kalman import predict as kf_predict
+from filterpy.kalman import update as kf_update
+
+from mjtrack.model.sensors import SensorCatalogue, measurement_information, measurement_matrix
+
+
+class TeamKalmanFilter:
+    """Estimates ê_j, P_j of M planar targets from a team's heterogeneous measurements.
+
+    ``transition`` A_j and ``process_noise`` Q_j (M×p×p) are the filter's motion model; the
+    scripted input u_j is unknown to the team (MODEL.md §3), so prediction uses u_j = 0.
+    """
+
+    def __init__(self, mean, cov, transition, process_noise, sensors: SensorCatalogue):
+        self.mean = np.array(mean, dtype=float)
+        self.cov = np.array(cov, dtype=float)
+        self.transition = np.asarray(transition, dtype=float)
+        self.process_noise = np.asarray(process_noise, dtype=float)
+        self.sensors = sensors
+
+    @property
+    def n_targets(self) -> int:
+        return self.mean.shape[0]
+
+    def predicted(self) -> tuple[np.ndarray, np.ndarray]:
+        """ê_j⁻ = A_j ê_j, P_j⁻ = A_j P_j A_jᵀ + Q_j, without changing the filter."""
+        mean = np.empty_like(self.mean)
+        cov = np.empty_like(self.cov)
+        for j in range(self.n_targets):
+            mean[j], cov[j] = kf_predict(self.mean[j], self.cov[j], F=self.transition[j],
+                                         Q=self.process_noise[j])
+        return mean, cov
+
+    def predict(self) -> None:
+        self.mean, self.cov = self.predicted()
+
+    def measurement_model(self, gamma: np.ndarray, robots: np.ndarray, j: int):
+        """Stacked H and block-diagonal R of every working sensor for target j, R evaluated at
+        the robots' positions and the current estimate ê_j (the team does not know e_j)."""
+        rows, variances = [], []
+        for i in range(gamma.shape[0]):
+            if not gamma[i].any():
+                continue
+            distance = float(np.linalg.norm(robots[i] - self.mean[j]))
+            rows.append(measurement_matrix(gamma[i], self.sensors))
+            variances.append(1.0 / np.diag(measurement_information(gamma[i], self.sensors,
+                                                                   distance)))
+        if not rows:
+            return None, None
+        return np.vstack(rows), np.diag(np.concatenate(variances))
+
+    def update(self, gamma: np.ndarray, robots: np.ndarray, measurements) -> bool:
+        """Fuse ``measurements[j]`` (stacked y_ij, ordered as :meth:`measurement_model`).
+
+        With no working sensor the update is skipped (prediction only); returns whether an
+        update happened.
+        """
+        updated = False
+        for j in range(self.n_targets):
+            h, r = self.measurement_model(gamma, robots, j)
+            if h is None:
+                continue
+            self.mean[j], self.cov[j] = kf_update(self.mean[j], self.cov[j],
+                                                  np.asarray(measurements[j]), r, h)
+            self.cov[j] = 0.5 * (self.cov[j] + self.cov[j].T)
+            updated = True
+        return updated

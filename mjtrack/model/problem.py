@@ -1,0 +1,407 @@
+"""One instance of the per-step program (MODEL.md §8) and its exact evaluation.
+
+    minimize    w1·Δ_eff·‖δ1‖₁ + (w2/Δ_eff)·δ2²
+    subject to  ‖x_i − x_i0‖ ≤ d_m,  ‖x_i − x_k‖ ≥ d_n,
+                f_j(x) ≤ ρ1_j + δ1_j,  g(x) ≤ ρ2 + δ2,  δ ≥ 0.
+
+A :class:`StepProblem` is read from and written to the ``mjtrack-step/1`` file
+(STEP_FORMAT.md). Its arrays are read-only; everything that does not depend on x (Δ, the
+Gramian blocks, the prior information) is computed once, on first use.
+"""
+
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from mjtrack import validation as v
+from mjtrack.errors import InputError
+from mjtrack.model.gramian import horizon_sum, observable, sog_trace_inverse, transition_powers
+from mjtrack.model.margin import effective_margin, minimal_observable_count, sensing_margin
+from mjtrack.model.risk import risk_peak
+from mjtrack.model.sensors import SensorCatalogue, robot_gram
+from mjtrack.model.tracking import tracking_error
+
+STEP_FORMAT = "mjtrack-step/1"
+RESULT_FORMAT = "mjtrack-step-result/1"
+DIM = 2
+
+
+@dataclass(frozen=True)
+class ProgramParameters:
+    """The program's constants: move limit d_m, spacing d_n, tracking bounds ρ1 (M), SOG bound
+    ρ2, weights w1, w2, SOG horizon T and the floor of Δ_eff."""
+
+    d_m: float
+    d_n: float
+    rho1: tuple[float, ...]
+    rho2: float
+    w1: float
+    w2: float
+    horizon: int
+    delta_floor: float = 0.01
+
+    KEYS = ("d_m", "d_n", "rho1", "rho2", "w1", "w2", "horizon", "delta_floor")
+
+    @classmethod
+    def from_dict(cls, data, field_name: str, n_targets: int) -> "ProgramParameters":
+        data = v.require_mapping(data, field_name)
+        v.check_keys(data, field_name, required=cls.KEYS[:-1], optional=("delta_floor",))
+        rho1 = v.array(data["rho1"], f"{field_name}.rho1", (n_targets,))
+        if np.any(rho1 < 0):
+            raise InputError(f"{field_name}.rho1", "must be non-negative")
+        return cls(
+            d_m=v.number(data["d_m"], f"{field_name}.d_m", positive=True),
+            d_n=v.number(data["d_n"], f"{field_name}.d_n", nonnegative=True),
+            rho1=tuple(float(r) for r in rho1),
+            rho2=v.number(data["rho2"], f"{field_name}.rho2", nonnegative=True),
+            w1=v.number(data["w1"], f"{field_name}.w1", nonnegative=True),
+            w2=v.number(data["w2"], f"{field_name}.w2", nonnegative=True),
+            horizon=v.integer(data["horizon"], f"{field_name}.horizon", minimum=1),
+            delta_floor=v.number(
+                data.get("delta_floor", 0.01), f"{field_name}.delta_floor", positive=True
+            ),
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "d_m": self.d_m,
+            "d_n": self.d_n,
+            "rho1": list(self.rho1),
+            "rho2": self.rho2,
+            "w1": self.w1,
+            "w2": self.w2,
+            "horizon": self.horizon,
+            "delta_floor": self.delta_floor,
+        }
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The answer fields of STEP_FORMAT.md, all computed exactly at x.
+
+    ``trace_Oinv`` is g(x), +∞ on an unobservable step (null in JSON); ``delta1``, ``delta2``
+    are the least slacks that make x feasible and ``objective`` is k1 + k2 with them.
+    """
+
+    objective: float
+    trace_P: np.ndarray
+    trace_Oinv: float
+    delta1: np.ndarray
+    delta2: float
+    sensing_margin: float
+    max_violation: float
+
+    def to_json(self) -> dict:
+        return {
+            "delta1": self.delta1.tolist(),
+            "delta2": self.delta2,
+            "objective": self.objective,
+            "trace_P": self.trace_P.tolist(),
+            "trace_Oinv": self.trace_Oinv if np.isfinite(self.trace_Oinv) else None,
+            "sensing_margin": self.sensing_margin,
+            "max_violation": self.max_violation,
+        }
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """f_j, g and their gradients at one x: what a first-order controller needs.
+
+    ``grad_f`` is M×N×p, ``grad_g`` N×p (zero where g is dropped)."""
+
+    f: np.ndarray
+    grad_f: np.ndarray
+    g: float
+    grad_g: np.ndarray
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.array(array)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class StepProblem:
+    """MODEL.md §8 for one step: the team now, the predicted targets, the program's constants.
+
+    ``target_mean``, ``target_cov`` are the PREDICTED ê_j⁻, P_j⁻ of the step being planned;
+    ``delta`` fixes Δ by hand when not None; ``risk_aware`` False is the no-risk ablation.
+    """
+
+    sensors: SensorCatalogue
+    gamma: np.ndarray
+    gamma_deploy: np.ndarray
+    robots: np.ndarray
+    target_mean: np.ndarray
+    target_cov: np.ndarray
+    transition: np.ndarray
+    risk_c: np.ndarray
+    risk_sigma: np.ndarray
+    params: ProgramParameters
+    delta: float | None = None
+    risk_aware: bool = True
+    _pairs: tuple = field(init=False, repr=False)
+
+    def __post_init__(self):
+        for name in (
+            "gamma", "gamma_deploy", "robots", "target_mean", "target_cov", "transition",
+            "risk_c", "risk_sigma",
+        ):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        object.__setattr__(self, "_pairs", np.triu_indices(self.n_robots, 1))
+
+    @property
+    def n_robots(self) -> int:
+        return self.robots.shape[0]
+
+    @property
+    def n_targets(self) -> int:
+        return self.target_mean.shape[0]
+
+    @property
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index arrays (i, k), i < k, of every robot pair."""
+        return self._pairs
+
+    @cached_property
+    def prior_information(self) -> np.ndarray:
+        """(P_j⁻)⁻¹ (M×p×p)."""
+        return np.linalg.inv(self.target_cov)
+
+    @cached_property
+    def transition_powers(self) -> np.ndarray:
+        return transition_powers(self.transition, self.params.horizon)
+
+    @cached_property
+    def weighted_gram(self) -> np.ndarray:
+        """G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×p×p), the SOG's x-independent blocks."""
+        grams = robot_gram(self.gamma, self.sensors)
+        per_target = np.broadcast_to(grams[:, None], (self.n_robots, self.n_targets, DIM, DIM))
+        return horizon_sum(per_target, self.transition_powers).transpose(1, 0, 2, 3)
+
+    @cached_property
+    def observable(self) -> bool:
+        """Whether the working sensors observe every target (MODEL.md §6)."""
+        return observable(robot_gram(self.gamma, self.sensors).sum(axis=0), self.transition_powers)
+
+    @cached_property
+    def sensing_margin(self) -> float:
+        """Δ: fixed by ``delta``, else computed from Γ (MODEL.md §7)."""
+        if self.delta is not None:
+            return float(self.delta)
+        return sensing_margin(self.gamma, self.gamma_deploy, self.sensors.outer,
+                              self.transition_powers)
+
+    @cached_property
+    def delta_eff(self) -> float:
+        """Δ_eff = max(Δ, Δ_floor)."""
+        return effective_margin(self.sensing_margin, self.params.delta_floor)
+
+    @property
+    def has_risk_constraint(self) -> bool:
+        """The SOG constraint is in the program: risk-aware and observable this step."""
+        return self.risk_aware and self.observable
+
+    def tracking_error(self, x: np.ndarray, *, gradient: bool = False):
+        """f_j(x) = Tr P_j(x) (and ∂f_j/∂x_i); see :func:`mjtrack.model.tracking.tracking_error`."""
+        return tracking_error(x, self.gamma, self.sensors, self.target_mean,
+                              self.prior_information, gradient=gradient)
+
+    def sog_trace_inverse(self, x: np.ndarray, *, gradient: bool = False):
+        """g(x) = Tr(O_Π(x)⁻¹) (and ∂g/∂x_i), +∞ on an unobservable step."""
+        if not self.observable:
+            return (np.inf, np.zeros_like(x)) if gradient else np.inf
+        return sog_trace_inverse(x, self.target_mean, self.risk_c, self.risk_sigma,
+                                 self.weighted_gram, gradient=gradient)
+
+    def linearise(self, x: np.ndarray) -> Linearisation:
+        f, grad_f = self.tracking_error(x, gradient=True)
+        g, grad_g = self.sog_trace_inverse(x, gradient=True)
+        return Linearisation(f=f, grad_f=grad_f, g=g, grad_g=grad_g)
+
+    def move_excess(self, x: np.ndarray) -> np.ndarray:
+        """‖x_i − x_i0‖ − d_m per robot (positive where the move limit is broken)."""
+        return np.linalg.norm(x - self.robots, axis=1) - self.params.d_m
+
+    def spacing_deficit(self, x: np.ndarray) -> np.ndarray:
+        """d_n − ‖x_i − x_k‖ per pair i < k (positive where spacing is broken)."""
+        i, k = self._pairs
+        return self.params.d_n - np.linalg.norm(x[i] - x[k], axis=1)
+
+    def spacing_violation(self, x: np.ndarray) -> float:
+        deficit = self.spacing_deficit(x)
+        return float(max(0.0, deficit.max())) if deficit.size else 0.0
+
+    def max_violation(self, x: np.ndarray) -> float:
+        """The largest violation of the move limit and the spacing constraints at x."""
+        return max(0.0, float(self.move_excess(x).max()), self.spacing_violation(x))
+
+    def objective_terms(self, f: np.ndarray, g: float):
+        """δ1, δ2 and k1 + k2 for exact values f_j(x), g(x)."""
+        delta1 = np.maximum(0.0, f - np.asarray(self.params.rho1))
+        delta2 = max(0.0, g - self.params.rho2) if self.has_risk_constraint else 0.0
+        objective = (self.params.w1 * self.delta_eff * float(delta1.sum())
+                     + self.params.w2 / self.delta_eff * delta2 * delta2)
+        return delta1, delta2, objective
+
+    def evaluate(self, x) -> Evaluation:
+        """Every answer field of STEP_FORMAT.md, exactly at x (N×p)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != self.robots.shape:
+            raise InputError("x", f"must have shape {self.robots.shape}, got {x.shape}")
+        f = self.tracking_error(x)
+        g = self.sog_trace_inverse(x)
+        delta1, delta2, objective = self.objective_terms(f, g)
+        return Evaluation(
+            objective=float(objective),
+            trace_P=f,
+            trace_Oinv=float(g),
+            delta1=delta1,
+            delta2=float(delta2),
+            sensing_margin=self.sensing_margin,
+            max_violation=self.max_violation(x),
+        )
+
+    def with_robots(self, robots: np.ndarray) -> "StepProblem":
+        """The same problem planned from other current positions x0."""
+        return StepProblem(**{**self._fields(), "robots": robots})
+
+    def _fields(self) -> dict:
+        return {name: getattr(self, name) for name in (
+            "sensors", "gamma", "gamma_deploy", "robots", "target_mean", "target_cov",
+            "transition", "risk_c", "risk_sigma", "params", "delta", "risk_aware")}
+
+    # --- the mjtrack-step/1 file -------------------------------------------------------
+
+    TOP_KEYS = ("format", "sensors", "gamma", "robots", "targets", "risk", "params")
+    OPTIONAL_KEYS = ("gamma_deploy", "delta", "risk_aware")
+
+    @classmethod
+    def from_dict(cls, data) -> "StepProblem":
+        """Validate a decoded ``mjtrack-step/1`` document; every error names its field."""
+        data = v.require_mapping(data, "step file")
+        v.check_keys(data, "", required=cls.TOP_KEYS, optional=cls.OPTIONAL_KEYS)
+        if data["format"] != STEP_FORMAT:
+            raise InputError("format", f"must be {STEP_FORMAT!r}, got {data['format']!r}")
+
+        sensors_data = v.require_mapping(data["sensors"], "sensors")
+        v.check_keys(sensors_data, "sensors", required=("h", "w", "lam"))
+        h = v.array(sensors_data["h"], "sensors.h", (None, DIM))
+        u = h.shape[0]
+        if u == 0:
+            raise InputError("sensors.h", "must list at least one sensor type")
+        w = v.array(sensors_data["w"], "sensors.w", (u,))
+        lam = v.array(sensors_data["lam"], "sensors.lam", (u,))
+        v.positive_entries(w, "sensors.w")
+        v.positive_entries(lam, "sensors.lam")
+        sensors = SensorCatalogue(h=_frozen(h), w=_frozen(w), lam=_frozen(lam))
+
+        robots = v.array(data["robots"], "robots", (None, DIM))
+        n = robots.shape[0]
+        if n == 0:
+            raise InputError("robots", "must list at least one robot")
+        gamma = v.binary_matrix(data["gamma"], "gamma", (n, u))
+        gamma_deploy = (v.binary_matrix(data["gamma_deploy"], "gamma_deploy", (n, u))
+                        if data.get("gamma_deploy") is not None else gamma.copy())
+
+        targets = v.require_mapping(data["targets"], "targets")
+        v.check_keys(targets, "targets", required=("mean", "cov"), optional=("A",))
+        mean = v.array(targets["mean"], "targets.mean", (None, DIM))
+        m = mean.shape[0]
+        if m == 0:
+            raise InputError("targets.mean", "must list at least one target")
+        cov = v.array(targets["cov"], "targets.cov", (m, DIM, DIM))
+        for j in range(m):
+            v.symmetric_positive_definite(cov[j], f"targets.cov[{j}]")
+        transition = (v.array(targets["A"], "targets.A", (m, DIM, DIM))
+                      if targets.get("A") is not None else np.tile(np.eye(DIM), (m, 1, 1)))
+
+        risk = v.require_mapping(data["risk"], "risk")
+        v.check_keys(risk, "risk", required=("c", "sigma"))
+        c = v.array(risk["c"], "risk.c", (m,))
+        v.positive_entries(c, "risk.c")
+        sigma = v.array(risk["sigma"], "risk.sigma", (m, DIM, DIM))
+        for j in range(m):
+            v.symmetric_positive_definite(sigma[j], f"risk.sigma[{j}]")
+        check_risk_peak(c, sigma, "risk")
+
+        params = ProgramParameters.from_dict(data["params"], "params", m)
+        delta = data.get("delta")
+        if delta is not None:
+            delta = v.number(delta, "delta")
+        risk_aware = v.boolean(data.get("risk_aware", True), "risk_aware")
+
+        check_deployment(gamma, gamma_deploy, sensors, transition, params.horizon,
+                         "gamma", "gamma_deploy")
+        return cls(sensors=sensors, gamma=gamma, gamma_deploy=gamma_deploy, robots=robots,
+                   target_mean=mean, target_cov=cov, transition=transition, risk_c=c,
+                   risk_sigma=sigma, params=params, delta=delta, risk_aware=risk_aware)
+
+    def to_dict(self) -> dict:
+        return {
+            "format": STEP_FORMAT,
+            "sensors": {"h": self.sensors.h.tolist(), "w": self.sensors.w.tolist(),
+                        "lam": self.sensors.lam.tolist()},
+            "gamma": self.gamma.astype(int).tolist(),
+            "gamma_deploy": self.gamma_deploy.astype(int).tolist(),
+            "robots": self.robots.tolist(),
+            "targets": {"mean": self.target_mean.tolist(), "cov": self.target_cov.tolist(),
+                        "A": self.transition.tolist()},
+            "risk": {"c": self.risk_c.tolist(), "sigma": self.risk_sigma.tolist()},
+            "params": self.params.to_dict(),
+            "delta": self.delta,
+            "risk_aware": self.risk_aware,
+        }
+
+    @classmethod
+    def load(cls, path) -> "StepProblem":
+        return cls.from_dict(read_json(path))
+
+    def save(self, path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+def read_json(path) -> object:
+    """Decode a JSON file, turning every way it can fail into an InputError."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
+    try:
+        return json.loads(text, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as error:
+        raise InputError(str(path), f"is not valid JSON ({error.msg} at line {error.lineno})"
+                         ) from None
+
+
+def _refuse_constant(name: str):
+    raise InputError("step file", f"holds {name}, which is not a finite number")
+
+
+def check_risk_peak(c: np.ndarray, sigma: np.ndarray, field_name: str) -> None:
+    """φ_j is a probability: its peak c_j / (2π·sqrt(det Σ_j)) must not exceed 1."""
+    peaks = risk_peak(c, sigma)
+    for j, peak in enumerate(peaks):
+        if peak > 1.0:
+            raise InputError(f"{field_name}.c[{j}]",
+                             f"risk peak c/(2π·sqrt(det Σ)) = {peak:.3g} exceeds 1; lower c or "
+                             "widen sigma")
+
+
+def check_deployment(gamma, gamma_deploy, sensors, transition, horizon, gamma_field,
+                     deploy_field) -> None:
+    """Γ ⊆ Γ⁰, and Γ⁰ must observe the targets (MODEL.md §7)."""
+    extra = np.argwhere((gamma == 1) & (gamma_deploy == 0))
+    if extra.size:
+        i, l = extra[0]
+        raise InputError(f"{gamma_field}[{i}][{l}]",
+                         f"robot {i} has working sensor {l}, which {deploy_field} lacks")
+    powers = transition_powers(transition, horizon)
+    types = np.flatnonzero(gamma_deploy.any(axis=0))
+    if minimal_observable_count(types, sensors.outer, powers) is None:
+        raise InputError(deploy_field, "the deployed sensors cannot observe the targets")

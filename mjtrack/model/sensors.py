@@ -1,0 +1,82 @@
+"""Heterogeneous, distance-degraded sensors (MODEL.md §1–2)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class SensorCatalogue:
+    """The U sensor types of a team.
+
+    ``h`` (U×p) holds the rows h_l, ``w`` and ``lam`` (U) the noise parameters w_l, λ_l of
+    R_ijl⁻¹ = w_l · exp(−λ_l ‖x_i − e_j‖).
+    """
+
+    h: np.ndarray
+    w: np.ndarray
+    lam: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return self.h.shape[0]
+
+    @property
+    def outer(self) -> np.ndarray:
+        """h_lᵀ h_l for every type (U×p×p)."""
+        return np.einsum("la,lb->lab", self.h, self.h)
+
+
+def working_types(gamma_row: np.ndarray) -> np.ndarray:
+    """γ_i: the ordered indices l with Γ_il = 1."""
+    return np.flatnonzero(gamma_row)
+
+
+def measurement_matrix(gamma_row: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
+    """H_ij = [h_l for l in γ_i] (|γ_i|×p), the same for every target j."""
+    return sensors.h[working_types(gamma_row)]
+
+
+def measurement_information(
+    gamma_row: np.ndarray, sensors: SensorCatalogue, distance: float
+) -> np.ndarray:
+    """R_ij⁻¹ = diag(w_l · exp(−λ_l · ‖x_i − e_j‖)) over l ∈ γ_i (MODEL.md §2)."""
+    types = working_types(gamma_row)
+    return np.diag(sensors.w[types] * np.exp(-sensors.lam[types] * distance))
+
+
+def information_weights(
+    gamma: np.ndarray, sensors: SensorCatalogue, distances: np.ndarray
+) -> np.ndarray:
+    """W_ijl = Γ_il · w_l · exp(−λ_l · r_ij), the information of each scalar measurement.
+
+    ``distances`` is r_ij = ‖x_i − ê_j‖ (N×M); the result is N×M×U, zero for absent sensors.
+    """
+    return gamma[:, None, :] * sensors.w * np.exp(-sensors.lam * distances[:, :, None])
+
+
+def robot_gram(gamma: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
+    """H_ijᵀ H_ij = Σ_{l∈γ_i} h_lᵀ h_l for every robot (N×p×p); it does not depend on j."""
+    return np.einsum("il,lab->iab", gamma.astype(float), sensors.outer)
+
+
+def sample_measurements(
+    gamma: np.ndarray,
+    sensors: SensorCatalogue,
+    robots: np.ndarray,
+    targets: np.ndarray,
+    rng: np.random.Generator,
+) -> list[np.ndarray]:
+    """y_ijl = h_l e_j + ν, ν ~ N(0, R_ijl), with the TRUE positions (MODEL.md §2).
+
+    One stacked vector per target, robots in order and each robot's types in γ_i order, the
+    layout :meth:`TeamKalmanFilter.measurement_model` expects.
+    """
+    robot_index, type_index = np.nonzero(gamma)
+    out = []
+    for target in targets:
+        distances = np.linalg.norm(robots[robot_index] - target, axis=1)
+        variance = 1.0 / (sensors.w[type_index] * np.exp(-sensors.lam[type_index] * distances))
+        clean = sensors.h[type_index] @ target
+        out.append(clean + rng.standard_normal(clean.shape) * np.sqrt(variance))
+    return out

@@ -1,0 +1,362 @@
+"""Scenario files (YAML): a team, its targets and the program, loaded once into frozen,
+validated configuration.
+
+A scenario is named (``paper-exp1``: a bundled file) or given by path. See README.md for the
+format; every error names the field it is about.
+"""
+
+from dataclasses import dataclass, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from mjtrack import validation as v
+from mjtrack.errors import InputError
+from mjtrack.model.problem import (DIM, ProgramParameters, StepProblem, check_deployment,
+                                   check_risk_peak)
+from mjtrack.model.sensors import SensorCatalogue
+from mjtrack.paths import path_extent
+
+PATH_KINDS = {
+    "line": {"required": ("velocity",), "optional": ()},
+    "circle": {"required": ("center", "period"), "optional": ("clockwise",)},
+    "waypoints": {"required": ("points", "speed"), "optional": ("loop",)},
+    "random_walk": {"required": ("step_std",), "optional": ()},
+    "still": {"required": (), "optional": ()},
+}
+
+
+@dataclass(frozen=True)
+class SensorType:
+    name: str
+    h: tuple[float, float]
+    w: float
+    lam: float
+
+
+@dataclass(frozen=True)
+class Robot:
+    start: tuple[float, float]
+    sensors: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class TargetPath:
+    """A target's scripted motion u_j, per control step: ``line`` (velocity per step),
+    ``circle`` (about ``center``, one turn every ``period`` steps), ``waypoints`` (at ``speed``
+    per step, optionally looping), ``random_walk`` (steps of std ``step_std``), ``still``."""
+
+    kind: str
+    velocity: tuple[float, float] | None = None
+    center: tuple[float, float] | None = None
+    period: float | None = None
+    clockwise: bool = False
+    points: tuple[tuple[float, float], ...] | None = None
+    speed: float | None = None
+    loop: bool = False
+    step_std: float | None = None
+
+
+@dataclass(frozen=True)
+class Target:
+    start: tuple[float, float]
+    path: TargetPath
+    process_noise: np.ndarray
+    filter_q: np.ndarray
+    transition: np.ndarray
+    risk_c: float
+    risk_sigma: np.ndarray
+
+
+@dataclass(frozen=True)
+class Program:
+    """The program of MODEL.md §8 as run in a scenario: its constants, whether it is the
+    risk-aware program or the no-risk ablation, and Δ fixed by hand (None: computed)."""
+
+    parameters: ProgramParameters
+    risk_aware: bool = True
+    delta: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    sensors: tuple[SensorType, ...]
+    robots: tuple[Robot, ...]
+    targets: tuple[Target, ...]
+    program: Program
+    arena: tuple[tuple[float, float], tuple[float, float]]
+    failure_scale: float
+    steps: int
+    seed: int
+    control_period: float
+    timestep: float
+    initial_cov: float
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    @property
+    def n_targets(self) -> int:
+        return len(self.targets)
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period (a whole number, checked at load)."""
+        return int(round(self.control_period / self.timestep))
+
+    def catalogue(self) -> SensorCatalogue:
+        return SensorCatalogue(h=np.array([s.h for s in self.sensors]),
+                               w=np.array([s.w for s in self.sensors]),
+                               lam=np.array([s.lam for s in self.sensors]))
+
+    def gamma_deploy(self) -> np.ndarray:
+        """Γ⁰ (N×U)."""
+        names = [s.name for s in self.sensors]
+        gamma = np.zeros((self.n_robots, len(names)), dtype=np.int8)
+        for i, robot in enumerate(self.robots):
+            for name in robot.sensors:
+                gamma[i, names.index(name)] = 1
+        return gamma
+
+    def robot_starts(self) -> np.ndarray:
+        return np.array([r.start for r in self.robots], dtype=float)
+
+    def target_starts(self) -> np.ndarray:
+        return np.array([t.start for t in self.targets], dtype=float)
+
+    def step_problem(self, robots, gamma, target_mean, target_cov) -> StepProblem:
+        """The program of one step, from the team's state and the predicted estimates."""
+        return StepProblem(
+            sensors=self.catalogue(), gamma=gamma, gamma_deploy=self.gamma_deploy(),
+            robots=robots, target_mean=target_mean, target_cov=target_cov,
+            transition=np.array([t.transition for t in self.targets]),
+            risk_c=np.array([t.risk_c for t in self.targets]),
+            risk_sigma=np.array([t.risk_sigma for t in self.targets]),
+            params=self.program.parameters, delta=self.program.delta,
+            risk_aware=self.program.risk_aware)
+
+    def with_options(self, *, risk_aware=None, seed=None, steps=None, delta=None,
+                     failure_scale=None) -> "Scenario":
+        """A copy with run options overridden (the CLI's ``--no-risk``, ``--seed``, ...)."""
+        program = self.program
+        if risk_aware is not None:
+            program = replace(program, risk_aware=risk_aware)
+        if delta is not None:
+            program = replace(program, delta=float(delta))
+        return replace(
+            self, program=program,
+            seed=self.seed if seed is None else int(seed),
+            steps=self.steps if steps is None else int(steps),
+            failure_scale=self.failure_scale if failure_scale is None else float(failure_scale))
+
+
+# --- loading ---------------------------------------------------------------------------
+
+TOP_REQUIRED = ("sensors", "robots", "targets", "program")
+TOP_OPTIONAL = ("name", "description", "arena", "failure_scale", "steps", "seed",
+                "control_period", "timestep", "initial_cov")
+
+
+def bundled_names() -> list[str]:
+    folder = resources.files("mjtrack.scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def resolve(name_or_path) -> Path:
+    """A bundled scenario's name, or a path to a scenario file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise InputError(str(path), "no such scenario file")
+        return path
+    if str(name_or_path) in bundled_names():
+        return Path(str(resources.files("mjtrack.scenarios") / f"{name_or_path}.yaml"))
+    raise InputError("scenario", f"{name_or_path!r} is neither a file nor a bundled scenario "
+                                 f"({', '.join(bundled_names())})")
+
+
+def load(name_or_path) -> Scenario:
+    path = resolve(name_or_path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise InputError(str(path), f"is not valid YAML ({str(error).splitlines()[0]})"
+                         ) from None
+    return from_dict(data, default_name=path.stem)
+
+
+def from_dict(data, default_name: str = "scenario") -> Scenario:
+    data = v.require_mapping(data, "scenario")
+    v.check_keys(data, "", required=TOP_REQUIRED, optional=TOP_OPTIONAL)
+
+    sensors = _sensors(data["sensors"])
+    names = [s.name for s in sensors]
+    robots = tuple(_robot(r, f"robots[{i}]", names)
+                   for i, r in enumerate(_list(data["robots"], "robots")))
+    targets = tuple(_target(t, f"targets[{j}]")
+                    for j, t in enumerate(_list(data["targets"], "targets")))
+    program = _program(data["program"], len(targets))
+    timestep = v.number(data.get("timestep", 0.002), "timestep", positive=True)
+    control_period = v.number(data.get("control_period", 0.1), "control_period", positive=True)
+    ratio = control_period / timestep
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise InputError("control_period", f"{control_period:g} is not a whole multiple of the "
+                                           f"physics timestep {timestep:g}")
+    arena = v.array(data.get("arena", [[-10, -10], [10, 10]]), "arena", (2, DIM))
+    if np.any(arena[1] <= arena[0]):
+        raise InputError("arena", "must be [[x_min, y_min], [x_max, y_max]] with min < max")
+
+    scenario = Scenario(
+        name=str(data.get("name", default_name)),
+        description=str(data.get("description", "")),
+        sensors=sensors, robots=robots, targets=targets, program=program,
+        arena=(tuple(arena[0]), tuple(arena[1])),
+        failure_scale=v.number(data.get("failure_scale", 1.0), "failure_scale",
+                               nonnegative=True),
+        steps=v.integer(data.get("steps", 150), "steps", minimum=1),
+        seed=v.integer(data.get("seed", 0), "seed", minimum=0),
+        control_period=control_period, timestep=timestep,
+        initial_cov=v.number(data.get("initial_cov", 1.0), "initial_cov", positive=True),
+    )
+    check_deployment(scenario.gamma_deploy(), scenario.gamma_deploy(), scenario.catalogue(),
+                     np.array([t.transition for t in targets]), program.parameters.horizon,
+                     "robots", "robots[*].sensors")
+    check_risk_peak(np.array([t.risk_c for t in targets]),
+                    np.array([t.risk_sigma for t in targets]), "targets[*].risk")
+    _check_geometry(scenario)
+    return scenario
+
+
+def _list(value, field_name):
+    if not isinstance(value, list) or not value:
+        raise InputError(field_name, "must be a non-empty list")
+    return value
+
+
+def _sensors(value) -> tuple[SensorType, ...]:
+    out = []
+    for l, entry in enumerate(_list(value, "sensors")):
+        where = f"sensors[{l}]"
+        entry = v.require_mapping(entry, where)
+        v.check_keys(entry, where, required=("name", "h", "w", "lam"))
+        if not isinstance(entry["name"], str) or not entry["name"]:
+            raise InputError(f"{where}.name", "must be a non-empty string")
+        if entry["name"] in [s.name for s in out]:
+            raise InputError(f"{where}.name", f"{entry['name']!r} is defined twice")
+        h = v.array(entry["h"], f"{where}.h", (DIM,))
+        out.append(SensorType(name=entry["name"], h=tuple(h),
+                              w=v.number(entry["w"], f"{where}.w", positive=True),
+                              lam=v.number(entry["lam"], f"{where}.lam", positive=True)))
+    return tuple(out)
+
+
+def _robot(entry, where, names) -> Robot:
+    entry = v.require_mapping(entry, where)
+    v.check_keys(entry, where, required=("start", "sensors"))
+    start = v.array(entry["start"], f"{where}.start", (DIM,))
+    sensors = entry["sensors"]
+    if not isinstance(sensors, list):
+        raise InputError(f"{where}.sensors", "must be a list of sensor names")
+    for k, name in enumerate(sensors):
+        if name not in names:
+            raise InputError(f"{where}.sensors[{k}]",
+                             f"unknown sensor {name!r} (defined: {', '.join(names)})")
+    if len(set(sensors)) != len(sensors):
+        raise InputError(f"{where}.sensors", "lists a sensor type twice")
+    return Robot(start=tuple(start), sensors=tuple(sensors))
+
+
+def _matrix_or_scalar(value, where) -> np.ndarray:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return v.number(value, where, positive=True) * np.eye(DIM)
+    matrix = v.array(value, where, (DIM, DIM))
+    v.symmetric_positive_definite(matrix, where)
+    return matrix
+
+
+def _target(entry, where) -> Target:
+    entry = v.require_mapping(entry, where)
+    v.check_keys(entry, where, required=("start", "path", "risk"),
+                 optional=("process_noise", "filter_q", "A"))
+    risk = v.require_mapping(entry["risk"], f"{where}.risk")
+    v.check_keys(risk, f"{where}.risk", required=("c", "sigma"))
+    transition = (v.array(entry["A"], f"{where}.A", (DIM, DIM)) if "A" in entry
+                  else np.eye(DIM))
+    return Target(
+        start=tuple(v.array(entry["start"], f"{where}.start", (DIM,))),
+        path=_path(entry["path"], f"{where}.path"),
+        process_noise=_matrix_or_scalar(entry.get("process_noise", 0.001),
+                                        f"{where}.process_noise"),
+        filter_q=_matrix_or_scalar(entry.get("filter_q", 2.0), f"{where}.filter_q"),
+        transition=transition,
+        risk_c=v.number(risk["c"], f"{where}.risk.c", positive=True),
+        risk_sigma=_matrix_or_scalar(risk["sigma"], f"{where}.risk.sigma"),
+    )
+
+
+def _path(entry, where) -> TargetPath:
+    entry = v.require_mapping(entry, where)
+    kind = entry.get("kind")
+    if kind not in PATH_KINDS:
+        raise InputError(f"{where}.kind", f"must be one of {', '.join(PATH_KINDS)}, got {kind!r}")
+    spec = PATH_KINDS[kind]
+    v.check_keys(entry, where, required=("kind", *spec["required"]), optional=spec["optional"])
+    out = {"kind": kind}
+    if "velocity" in entry:
+        out["velocity"] = tuple(v.array(entry["velocity"], f"{where}.velocity", (DIM,)))
+    if "center" in entry:
+        out["center"] = tuple(v.array(entry["center"], f"{where}.center", (DIM,)))
+    if "period" in entry:
+        out["period"] = v.number(entry["period"], f"{where}.period", positive=True)
+    if "clockwise" in entry:
+        out["clockwise"] = v.boolean(entry["clockwise"], f"{where}.clockwise")
+    if "points" in entry:
+        points = v.array(entry["points"], f"{where}.points", (None, DIM))
+        if len(points) < 1:
+            raise InputError(f"{where}.points", "must list at least one point")
+        out["points"] = tuple(tuple(p) for p in points)
+    if "speed" in entry:
+        out["speed"] = v.number(entry["speed"], f"{where}.speed", positive=True)
+    if "loop" in entry:
+        out["loop"] = v.boolean(entry["loop"], f"{where}.loop")
+    if "step_std" in entry:
+        out["step_std"] = v.number(entry["step_std"], f"{where}.step_std", positive=True)
+    return TargetPath(**out)
+
+
+def _program(entry, n_targets) -> Program:
+    entry = v.require_mapping(entry, "program")
+    extra = ("risk_aware", "delta")
+    v.check_keys(entry, "program", required=ProgramParameters.KEYS[:-1],
+                 optional=("delta_floor", *extra))
+    parameters = ProgramParameters.from_dict({k: entry[k] for k in entry if k not in extra},
+                                             "program", n_targets)
+    delta = entry.get("delta")
+    return Program(parameters=parameters,
+                   risk_aware=v.boolean(entry.get("risk_aware", True), "program.risk_aware"),
+                   delta=None if delta is None else v.number(delta, "program.delta"))
+
+
+def _check_geometry(scenario: Scenario) -> None:
+    starts = scenario.robot_starts()
+    d_n = scenario.program.parameters.d_n
+    for i in range(len(starts)):
+        for k in range(i + 1, len(starts)):
+            gap = float(np.linalg.norm(starts[i] - starts[k]))
+            if gap < d_n:
+                raise InputError(f"robots[{k}].start",
+                                 f"is {gap:.3g} from robot {i}, closer than d_n = {d_n:g}")
+    low, high = np.array(scenario.arena)
+    for i, start in enumerate(starts):
+        if np.any(start < low) or np.any(start > high):
+            raise InputError(f"robots[{i}].start", "lies outside the arena")
+    for j, target in enumerate(scenario.targets):
+        lo, hi = path_extent(target, scenario.steps)
+        if np.any(lo < low) or np.any(hi > high):
+            raise InputError(f"targets[{j}].path",
+                             f"leaves the arena {scenario.arena} within {scenario.steps} steps")
