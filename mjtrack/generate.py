@@ -1,0 +1,95 @@
+"""Seeded random instances of the per-step program, for tests and benchmarks.
+
+Every instance is valid input (it passes the step file's validation): Γ ⊆ Γ⁰, Γ⁰ observes
+the targets, covariances are positive definite, risk peaks are at most 1.
+"""
+
+import numpy as np
+
+from mjtrack.model.gramian import transition_powers
+from mjtrack.model.margin import minimal_observable_count
+from mjtrack.model.problem import ProgramParameters, StepProblem
+from mjtrack.model.sensors import SensorCatalogue
+
+PAPER_TYPES = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+
+PAPER_PARAMETERS = {
+    "exp1": {"d_m": 0.33, "d_n": 2.0, "rho1": 0.5, "rho2": 0.1, "w1": 1.0, "w2": 100.0},
+    "exp2": {"d_m": 0.33, "d_n": 2.0, "rho1": 0.45, "rho2": 0.1, "w1": 1.0, "w2": 500.0},
+}
+PAPER_RISK = {"exp1": (3.0, 2.0), "exp2": (1.0, 4.0)}
+
+
+def random_spd(rng: np.random.Generator, scale: float) -> np.ndarray:
+    root = rng.normal(size=(2, 2))
+    return scale * (root @ root.T / 2.0 + 0.3 * np.eye(2))
+
+
+def random_problem(
+    rng: np.random.Generator,
+    n_robots: int,
+    n_targets: int,
+    *,
+    paper: str = "exp1",
+    paper_sensors: bool = True,
+    horizon: int = 1,
+    identity_transition: bool = True,
+    failed_fraction: float = 0.0,
+    risk_aware: bool = True,
+    delta: float | None = None,
+    close_start: bool = False,
+    spread: float = 6.0,
+) -> StepProblem:
+    """One step problem with N robots and M targets, drawn from ``rng``.
+
+    ``paper`` picks the printed parameter set (MODEL.md §11); ``failed_fraction`` of the
+    deployed sensors are failed (Γ may then be unobservable); ``close_start`` places two robots
+    closer than d_n.
+    """
+    base = PAPER_PARAMETERS[paper]
+    h = PAPER_TYPES if paper_sensors else rng.normal(size=(rng.integers(2, 5), 2))
+    u = h.shape[0]
+    sensors = SensorCatalogue(h=h, w=rng.uniform(1.0, 2.5, u), lam=rng.uniform(0.05, 0.3, u))
+
+    if identity_transition:
+        transition = np.tile(np.eye(2), (n_targets, 1, 1))
+    else:
+        transition = np.eye(2) + 0.15 * rng.normal(size=(n_targets, 2, 2))
+    powers = transition_powers(transition, horizon)
+    while True:
+        gamma_deploy = (rng.random((n_robots, u)) < 0.6).astype(np.int8)
+        gamma_deploy[np.arange(n_robots), rng.integers(0, u, n_robots)] = 1
+        types = np.flatnonzero(gamma_deploy.any(axis=0))
+        if minimal_observable_count(types, sensors.outer, powers) is not None:
+            break
+    gamma = gamma_deploy * (rng.random(gamma_deploy.shape) >= failed_fraction)
+
+    target_mean = rng.uniform(-spread / 2, spread / 2, (n_targets, 2))
+    target_cov = np.array([random_spd(rng, rng.uniform(0.3, 2.0)) for _ in range(n_targets)])
+    c0, s0 = PAPER_RISK[paper]
+    risk_sigma = np.array([s0 * np.eye(2) + random_spd(rng, 0.3) for _ in range(n_targets)])
+    peak_limit = 2.0 * np.pi * np.sqrt(np.linalg.det(risk_sigma))
+    risk_c = np.minimum(c0 * rng.uniform(0.5, 1.5, n_targets), 0.95 * peak_limit)
+
+    robots = _spaced_points(rng, n_robots, base["d_n"], spread + 6.0)
+    if close_start and n_robots >= 2:
+        robots[1] = robots[0] + 0.5 * base["d_n"] * np.array([1.0, 0.0])
+
+    params = ProgramParameters(
+        d_m=base["d_m"], d_n=base["d_n"], rho1=(base["rho1"],) * n_targets, rho2=base["rho2"],
+        w1=base["w1"], w2=base["w2"], horizon=horizon, delta_floor=0.01)
+    return StepProblem(sensors=sensors, gamma=gamma, gamma_deploy=gamma_deploy, robots=robots,
+                       target_mean=target_mean, target_cov=target_cov, transition=transition,
+                       risk_c=risk_c, risk_sigma=risk_sigma, params=params, delta=delta,
+                       risk_aware=risk_aware)
+
+
+def _spaced_points(rng, count, spacing, width) -> np.ndarray:
+    """``count`` points in a square of side ``width``, pairwise at least 1.2·spacing apart."""
+    width = max(width, 1.5 * spacing * np.sqrt(count))
+    points: list[np.ndarray] = []
+    while len(points) < count:
+        candidate = rng.uniform(-width / 2, width / 2, 2)
+        if all(np.linalg.norm(candidate - p) >= 1.2 * spacing for p in points):
+            points.append(candidate)
+    return np.array(points)

@@ -1,0 +1,25 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjtrack import scenario as scenarios
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).resolve().parent / "data"
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def exp1_step_dict():
+    return json.loads((DATA / "paper-exp1-step0.json").read_text())
+
+
+@pytest.fixture
+def exp1():
+    return scenarios.load("paper-exp1")
