@@ -1,1 +1,6 @@
-"""Controllers: solvers of the per-step program behind one interface."""
+"""Controllers: solvers of the per-step program behind one interface (see :mod:`.base`)."""
+
+from .base import Controller, HoldController, Solution, StepResult
+from .registry import create, get, names
+
+__all__ = ["Controller", "HoldController", "Solution", "StepResult", "create", "get", "names"]

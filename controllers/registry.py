@@ -1,0 +1,55 @@
+"""Controllers by name: the built-in ones, those that packages register through the entry-point
+group ``mjtrack.controllers``, and any class given as ``package.module:Class``."""
+
+import importlib
+from importlib.metadata import entry_points
+
+from mjtrack.errors import InputError
+
+from .base import Controller
+
+ENTRY_POINT_GROUP = "mjtrack.controllers"
+BUILTIN = {
+    "scp": "mjtrack.controllers.scp:SCPController",
+    "snopt": "mjtrack.controllers.snopt:SnoptController",
+    "hold": "mjtrack.controllers.base:HoldController",
+}
+
+
+def _plugins() -> dict[str, str]:
+    return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def names() -> list[str]:
+    return sorted({**_plugins(), **BUILTIN})
+
+
+def _load(target: str, label: str) -> type[Controller]:
+    module_name, _, attribute = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise InputError("controller", f"{label}: cannot import {module_name!r} ({error})"
+                         ) from None
+    cls = getattr(module, attribute, None)
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise InputError("controller",
+                         f"{label}: {target!r} is not a subclass of mjtrack.controllers.Controller")
+    return cls
+
+
+def get(name: str) -> type[Controller]:
+    """The controller class registered as ``name``, or loaded from ``module:Class``."""
+    if name in BUILTIN:
+        return _load(BUILTIN[name], name)
+    plugins = _plugins()
+    if name in plugins:
+        return _load(plugins[name], name)
+    if ":" in name:
+        return _load(name, name)
+    raise InputError("controller", f"unknown controller {name!r}; valid names: "
+                                   f"{', '.join(names())}, or package.module:Class")
+
+
+def create(name: str, n_robots: int, n_targets: int, **options) -> Controller:
+    return get(name)(n_robots, n_targets, **options)

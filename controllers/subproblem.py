@@ -1,0 +1,265 @@
+"""The SCP's convex subproblem, a QP in z = [dx (2N), δ1 (M), δ2 (0 or 1), σ (1)]:
+
+    minimize    ½ dxᵀ B dx + q_dxᵀ dx + w1·Δ_eff·Σ δ1 + (w2/Δ_eff)·δ2² + ν·σ
+    subject to  ∇f_j·dx − δ1_j ≤ ρ1_j − f_j                  (tracking, linearised)
+                ∇g·dx − δ2 ≤ ρ2 − g                           (SOG, linearised; risk-aware only)
+                û_i·dx_i ≤ d_m − ‖x_i − x_i0‖                 (move limit, tangent half-plane)
+                n_ik·(dx_i − dx_k) + σ ≥ d_n − n_ik·(x_i − x_k)  (spacing, linearised; elastic)
+                dx_lo ≤ dx ≤ dx_hi,  δ1, δ2, σ ≥ 0            (trust region within the move box)
+
+σ is one elastic slack shared by every spacing row, so the QP is always feasible and, when
+spacing cannot be met, it minimises the worst violation.
+
+Two solvers of the same QP: :class:`OsqpSubproblem` assembles OSQP's matrices once with fixed
+sparsity and updates their values in place each iteration (cvxpy's ``solve()`` costs about
+2 ms a call, OSQP itself 0.1 ms); :class:`CvxpySubproblem` states it once in cvxpy with
+Parameters (DPP) and is the reference the tests hold the fast path against.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+INFINITY = 1e30
+
+
+@dataclass
+class QPData:
+    """One instance of the subproblem (arrays indexed as in the module docstring)."""
+
+    hessian: np.ndarray  # B, N×2×2 blocks
+    q_dx: np.ndarray  # 2N
+    delta1_cost: float  # w1·Δ_eff
+    delta2_curvature: float  # 2·w2/Δ_eff (∂² of (w2/Δ)δ2²)
+    grad_f: np.ndarray  # M×2N
+    rhs_f: np.ndarray  # M
+    grad_g: np.ndarray | None  # 2N, None without the SOG constraint
+    rhs_g: float
+    move_normal: np.ndarray  # N×2
+    move_rhs: np.ndarray  # N (INFINITY where the row is off)
+    spacing_normal: np.ndarray  # P×2
+    spacing_rhs: np.ndarray  # P, lower bounds
+    spacing_cost: float  # ν
+    dx_lower: np.ndarray  # 2N
+    dx_upper: np.ndarray  # 2N
+
+
+@dataclass
+class QPSolution:
+    dx: np.ndarray
+    move_duals: np.ndarray  # N, ≥ 0: the move rows' multipliers
+    ok: bool
+    status: str
+    solve_time_s: float
+
+
+class Layout:
+    """Index bookkeeping of z and of the constraint rows for N, M, the SOG flag and P pairs."""
+
+    def __init__(self, n_robots: int, n_targets: int, risk: bool, pairs: np.ndarray):
+        self.n, self.m, self.r = n_robots, n_targets, int(risk)
+        self.pairs = pairs
+        self.p = len(pairs)
+        self.nx = 2 * n_robots
+        self.i_delta1 = self.nx
+        self.i_delta2 = self.nx + self.m
+        self.i_sigma = self.nx + self.m + self.r
+        self.nz = self.i_sigma + 1
+        self.row_track = 0
+        self.row_risk = self.m
+        self.row_move = self.m + self.r
+        self.row_spacing = self.row_move + self.n
+        self.row_bounds = self.row_spacing + self.p
+        self.rows = self.row_bounds + self.nz
+
+
+class OsqpSubproblem:
+    """The QP on one ``osqp.OSQP`` object, set up once; each solve updates q, l, u and the
+    values of P and A in place (same sparsity) and warm-starts from the last solution."""
+
+    SETTINGS = dict(verbose=False, polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=10000,
+                    warm_starting=True, polish_refine_iter=5)
+
+    def __init__(self, layout: Layout):
+        self.layout = layout
+        self._build_patterns()
+        self.solver = None
+        self.osqp_time_s = 0.0
+
+    def _build_patterns(self) -> None:
+        L = self.layout
+        n, m, nx = L.n, L.m, L.nx
+        rows, cols = [], []
+        for j in range(m):
+            rows += [j] * (nx + 1)
+            cols += list(range(nx)) + [L.i_delta1 + j]
+        if L.r:
+            rows += [L.row_risk] * (nx + 1)
+            cols += list(range(nx)) + [L.i_delta2]
+        for i in range(n):
+            rows += [L.row_move + i] * 2
+            cols += [2 * i, 2 * i + 1]
+        for q, (i, k) in enumerate(L.pairs):
+            rows += [L.row_spacing + q] * 5
+            cols += [2 * i, 2 * i + 1, 2 * k, 2 * k + 1, L.i_sigma]
+        rows += list(range(L.row_bounds, L.row_bounds + L.nz))
+        cols += list(range(L.nz))
+        self._a_shape = (L.rows, L.nz)
+        self._a_perm, self._a_pattern = _csc_permutation(rows, cols, self._a_shape)
+
+        p_rows, p_cols = [], []
+        for i in range(n):
+            p_rows += [2 * i, 2 * i, 2 * i + 1]
+            p_cols += [2 * i, 2 * i + 1, 2 * i + 1]
+        if L.r:
+            p_rows.append(L.i_delta2)
+            p_cols.append(L.i_delta2)
+        self._p_shape = (L.nz, L.nz)
+        self._p_perm, self._p_pattern = _csc_permutation(p_rows, p_cols, self._p_shape)
+
+    def _values(self, data: QPData):
+        L = self.layout
+        pieces = []
+        if L.m:
+            pieces.append(np.hstack([data.grad_f, -np.ones((L.m, 1))]).ravel())
+        if L.r:
+            pieces.append(np.append(data.grad_g, -1.0))
+        pieces.append(data.move_normal.ravel())
+        if L.p:
+            n = data.spacing_normal
+            pieces.append(np.hstack([n, -n, np.ones((L.p, 1))]).ravel())
+        pieces.append(np.ones(L.nz))
+        a_values = np.concatenate(pieces)[self._a_perm]
+
+        h = data.hessian
+        p_values = np.stack([h[:, 0, 0], h[:, 0, 1], h[:, 1, 1]], axis=1).ravel()
+        if L.r:
+            p_values = np.append(p_values, data.delta2_curvature)
+        p_values = p_values[self._p_perm]
+
+        q = np.zeros(L.nz)
+        q[: L.nx] = data.q_dx
+        q[L.i_delta1: L.i_delta1 + L.m] = data.delta1_cost
+        q[L.i_sigma] = data.spacing_cost
+
+        lower = np.full(L.rows, -INFINITY)
+        upper = np.full(L.rows, INFINITY)
+        upper[: L.m] = data.rhs_f
+        if L.r:
+            upper[L.row_risk] = data.rhs_g
+        upper[L.row_move: L.row_move + L.n] = data.move_rhs
+        lower[L.row_spacing: L.row_spacing + L.p] = data.spacing_rhs
+        lower[L.row_bounds: L.row_bounds + L.nz] = 0.0
+        lower[L.row_bounds: L.row_bounds + L.nx] = data.dx_lower
+        upper[L.row_bounds: L.row_bounds + L.nx] = data.dx_upper
+        return p_values, q, a_values, lower, upper
+
+    def solve(self, data: QPData) -> QPSolution:
+        p_values, q, a_values, lower, upper = self._values(data)
+        if self.solver is None:
+            self.solver = osqp.OSQP()
+            p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
+            a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
+            self.solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
+        else:
+            self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
+        result = self.solver.solve(raise_error=False)
+        info = result.info
+        self.osqp_time_s += info.run_time
+        status = str(info.status)
+        ok = info.status_val in (1, 2) and np.all(np.isfinite(result.x))
+        L = self.layout
+        dx = np.array(result.x[: L.nx]) if ok else np.zeros(L.nx)
+        duals = (np.maximum(0.0, result.y[L.row_move: L.row_move + L.n]) if ok
+                 else np.zeros(L.n))
+        return QPSolution(dx=dx, move_duals=duals, ok=bool(ok), status=status,
+                          solve_time_s=info.run_time)
+
+
+def _csc_permutation(rows, cols, shape):
+    """For a fixed pattern given as (rows, cols) in assembly order: the permutation that puts
+    values in that order into CSC data order, and the CSC (indices, indptr)."""
+    order = np.arange(1, len(rows) + 1, dtype=float)
+    matrix = sp.csc_matrix((order, (rows, cols)), shape=shape)
+    matrix.sort_indices()
+    if matrix.nnz != len(rows):
+        raise AssertionError("duplicate entries in a QP sparsity pattern")
+    return matrix.data.astype(int) - 1, (matrix.indices.copy(), matrix.indptr.copy())
+
+
+class CvxpySubproblem:
+    """The same QP stated once in cvxpy with Parameters (DPP), solved by ``solve()``."""
+
+    def __init__(self, layout: Layout):
+        import cvxpy as cp
+
+        L = self.layout = layout
+        self.dx = cp.Variable(L.nx)
+        self.d1 = cp.Variable(L.m, nonneg=True)
+        self.d2 = cp.Variable(L.r, nonneg=True)
+        self.sigma = cp.Variable(nonneg=True)
+        P = self.par = {
+            "root": cp.Parameter((L.nx, L.nx)),
+            "q_dx": cp.Parameter(L.nx),
+            "c1": cp.Parameter(nonneg=True),
+            "c2": cp.Parameter(nonneg=True),
+            "grad_f": cp.Parameter((L.m, L.nx)),
+            "rhs_f": cp.Parameter(L.m),
+            "grad_g": cp.Parameter((L.r, L.nx)),
+            "rhs_g": cp.Parameter(L.r),
+            "move": cp.Parameter((L.n, L.nx)),
+            "move_rhs": cp.Parameter(L.n),
+            "spacing": cp.Parameter((max(L.p, 1), L.nx)),
+            "spacing_rhs": cp.Parameter(max(L.p, 1)),
+            "nu": cp.Parameter(nonneg=True),
+            "lo": cp.Parameter(L.nx),
+            "hi": cp.Parameter(L.nx),
+        }
+        objective = (0.5 * cp.sum_squares(P["root"] @ self.dx) + P["q_dx"] @ self.dx
+                     + P["c1"] * cp.sum(self.d1) + P["c2"] * cp.sum_squares(self.d2)
+                     + P["nu"] * self.sigma)
+        constraints = [P["grad_f"] @ self.dx - self.d1 <= P["rhs_f"],
+                       P["move"] @ self.dx <= P["move_rhs"],
+                       P["lo"] <= self.dx, self.dx <= P["hi"]]
+        if L.r:
+            constraints.append(P["grad_g"] @ self.dx - self.d2 <= P["rhs_g"])
+        if L.p:
+            constraints.append(P["spacing"] @ self.dx + self.sigma >= P["spacing_rhs"])
+        self.problem = cp.Problem(cp.Minimize(objective), constraints)
+        if not self.problem.is_dpp():
+            raise AssertionError("the SCP subproblem must be DPP")
+
+    def solve(self, data: QPData) -> QPSolution:
+        import cvxpy as cp
+
+        L = self.layout
+        root = np.zeros((L.nx, L.nx))
+        for i, block in enumerate(data.hessian):
+            root[2 * i: 2 * i + 2, 2 * i: 2 * i + 2] = np.linalg.cholesky(block).T
+        move = np.zeros((L.n, L.nx))
+        for i in range(L.n):
+            move[i, 2 * i: 2 * i + 2] = data.move_normal[i]
+        spacing = np.zeros((max(L.p, 1), L.nx))
+        for q, (i, k) in enumerate(L.pairs):
+            spacing[q, 2 * i: 2 * i + 2] = data.spacing_normal[q]
+            spacing[q, 2 * k: 2 * k + 2] = -data.spacing_normal[q]
+        values = {
+            "root": root, "q_dx": data.q_dx, "c1": data.delta1_cost,
+            "c2": data.delta2_curvature / 2.0, "grad_f": data.grad_f, "rhs_f": data.rhs_f,
+            "grad_g": (data.grad_g[None] if L.r else np.zeros((0, L.nx))),
+            "rhs_g": np.atleast_1d(data.rhs_g)[: L.r], "move": move,
+            "move_rhs": np.minimum(data.move_rhs, INFINITY), "spacing": spacing,
+            "spacing_rhs": (data.spacing_rhs if L.p else np.zeros(1)),
+            "nu": data.spacing_cost, "lo": data.dx_lower, "hi": data.dx_upper,
+        }
+        for name, value in values.items():
+            self.par[name].value = value
+        self.problem.solve(solver=cp.OSQP, warm_start=True, eps_abs=1e-10, eps_rel=1e-10,
+                           max_iter=200000, polishing=True)
+        ok = self.problem.status in ("optimal", "optimal_inaccurate")
+        duals = np.maximum(0.0, self.problem.constraints[1].dual_value) if ok else np.zeros(L.n)
+        return QPSolution(dx=np.array(self.dx.value) if ok else np.zeros(L.nx),
+                          move_duals=duals, ok=ok, status=self.problem.status,
+                          solve_time_s=self.problem.solver_stats.solve_time or 0.0)
