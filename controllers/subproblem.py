@@ -79,7 +79,7 @@ class OsqpSubproblem:
     """The QP on one ``osqp.OSQP`` object, set up once; each solve updates q, l, u and the
     values of P and A in place (same sparsity) and warm-starts from the last solution."""
 
-    SETTINGS = dict(verbose=False, polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=10000,
+    SETTINGS = dict(verbose=False, polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=4000, sigma=1e-4,
                     warm_starting=True, polish_refine_iter=5)
 
     def __init__(self, layout: Layout):
@@ -169,7 +169,10 @@ class OsqpSubproblem:
         info = result.info
         self.osqp_time_s += info.run_time
         status = str(info.status)
-        ok = info.status_val in (1, 2) and np.all(np.isfinite(result.x))
+        # An unfinished solve still gives a usable trial step: the SCP judges every step by the
+        # exact merit, so only a non-answer (infeasible, non-convex, NaN) is a failure.
+        ok = (info.status in ("solved", "solved inaccurate", "maximum iterations reached")
+              and bool(np.all(np.isfinite(result.x))))
         L = self.layout
         dx = np.array(result.x[: L.nx]) if ok else np.zeros(L.nx)
         duals = (np.maximum(0.0, result.y[L.row_move: L.row_move + L.n]) if ok
@@ -190,11 +193,13 @@ def _csc_permutation(rows, cols, shape):
 
 
 class CvxpySubproblem:
-    """The same QP stated once in cvxpy with Parameters (DPP), solved by ``solve()``."""
+    """The same QP stated once in cvxpy with Parameters (DPP), solved by ``solve()`` with an
+    interior-point solver (Clarabel by default): an independent check of the OSQP path."""
 
-    def __init__(self, layout: Layout):
+    def __init__(self, layout: Layout, solver: str = "CLARABEL"):
         import cvxpy as cp
 
+        self.solver = solver
         L = self.layout = layout
         self.dx = cp.Variable(L.nx)
         self.d1 = cp.Variable(L.m, nonneg=True)
@@ -232,8 +237,6 @@ class CvxpySubproblem:
             raise AssertionError("the SCP subproblem must be DPP")
 
     def solve(self, data: QPData) -> QPSolution:
-        import cvxpy as cp
-
         L = self.layout
         root = np.zeros((L.nx, L.nx))
         for i, block in enumerate(data.hessian):
@@ -256,8 +259,7 @@ class CvxpySubproblem:
         }
         for name, value in values.items():
             self.par[name].value = value
-        self.problem.solve(solver=cp.OSQP, warm_start=True, eps_abs=1e-10, eps_rel=1e-10,
-                           max_iter=200000, polishing=True)
+        self.problem.solve(solver=self.solver, warm_start=True)
         ok = self.problem.status in ("optimal", "optimal_inaccurate")
         duals = np.maximum(0.0, self.problem.constraints[1].dual_value) if ok else np.zeros(L.n)
         return QPSolution(dx=np.array(self.dx.value) if ok else np.zeros(L.nx),

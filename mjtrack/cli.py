@@ -87,6 +87,72 @@ def cmd_step_eval(args) -> int:
     return status
 
 
+def cmd_controllers(args) -> int:
+    from mjtrack import controllers
+
+    for name in controllers.names():
+        try:
+            cls = controllers.get(name)
+            doc = (cls.__doc__ or "").strip().splitlines()[0]
+        except InputError as error:
+            doc = f"(unavailable: {error.problem})"
+        print(f"{name:8s} {doc}")
+    return 0
+
+
+def cmd_solve_step(args) -> int:
+    from mjtrack import controllers
+
+    cls = controllers.get(args.controller)
+    status = 0
+    built: dict = {}
+    for name in args.files:
+        try:
+            problem = StepProblem.load(name)
+        except InputError as error:
+            _fail(f"{name}: {error}")
+            status = EXIT_BAD_INPUT
+            continue
+        size = (problem.n_robots, problem.n_targets)
+        if size not in built:
+            built[size] = cls(*size)
+        result = built[size].plan(problem)
+        print(json.dumps(result.to_json(args.controller)), flush=True)
+    return status
+
+
+def cmd_run(args) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from mjtrack import controllers
+    from mjtrack.plots import save_figures
+    from mjtrack.sim.episode import run_episode
+
+    sc = scenarios.load(args.scenario).with_options(
+        risk_aware=False if args.no_risk else None, seed=args.seed, steps=args.steps)
+    cls = controllers.get(args.controller)
+    controller = cls(sc.n_robots, sc.n_targets)
+    out = Path(args.out or f"renders/{sc.name}-{args.controller.replace(':', '_')}"
+                           f"{'' if sc.program.risk_aware else '-no-risk'}-{sc.seed}")
+    with tqdm(total=sc.steps, unit="step", desc=sc.name, disable=args.quiet) as bar:
+        log = run_episode(sc, controller, args.controller, progress=lambda _: bar.update(1))
+    log.save(out)
+    save_figures(log, out)
+    if args.dump_step is not None:
+        if not 0 <= args.dump_step < log.steps:
+            raise InputError("--dump-step", f"must be a step in 0..{log.steps - 1}")
+        log.step_problem(args.dump_step).save(out / f"step-{args.dump_step:04d}.json")
+    summary = log.summary()
+    print(f"{'interrupted after' if log.interrupted else 'ran'} {log.steps} steps: "
+          f"{summary['failures']} sensor failures, final Δ = {summary['final_delta']:.4g}, "
+          f"mean team Tr(P) = {summary['mean_trace_P']:.4g}, "
+          f"median solve {1e3 * (summary['solve_time_median_s'] or 0):.2f} ms")
+    print(f"log, summary and plots in {out}/")
+    return 130 if log.interrupted else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mjtrack", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -101,6 +167,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("step-eval", help="evaluate step files at their x0, one JSON line each")
     p.add_argument("files", nargs="+")
     p.set_defaults(func=cmd_step_eval)
+
+    p = sub.add_parser("solve-step", help="solve step files, one JSON answer per line")
+    p.add_argument("files", nargs="+")
+    p.add_argument("--controller", default="scp",
+                   help="a registered name (see 'mjtrack controllers') or package.module:Class")
+    p.set_defaults(func=cmd_solve_step)
+
+    p = sub.add_parser("run", help="run one episode headless: log, summary and plots")
+    p.add_argument("scenario", help="a bundled scenario's name or a scenario file")
+    p.add_argument("--controller", default="scp")
+    p.add_argument("--no-risk", action="store_true", help="the paper's no-risk ablation")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--steps", type=int)
+    p.add_argument("--out", help="output folder (default renders/<scenario>-<controller>-<seed>)")
+    p.add_argument("--dump-step", type=int, metavar="T",
+                   help="also write step T's problem as a step file")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("controllers", help="list the registered controllers")
+    p.set_defaults(func=cmd_controllers)
     return parser
 
 

@@ -1,0 +1,101 @@
+"""Figures of one episode (matplotlib, PNG): trails, Tr(P_j) over time, Δ, solve time."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mjtrack.sim.log import EpisodeLog  # noqa: E402
+
+
+def trails(log: EpisodeLog, ax) -> None:
+    """Top view: robots (black), true targets (red squares), estimates (blue), risk fields
+    shaded at the targets' final positions, failures marked where they happened."""
+    template = log.problem_template
+    c = np.array(template["risk"]["c"])
+    sigma = np.array(template["risk"]["sigma"])
+    final = log.targets[-1]
+    low = np.minimum(log.robots.min(axis=(0, 1)), log.targets.min(axis=(0, 1))) - 2
+    high = np.maximum(log.robots.max(axis=(0, 1)), log.targets.max(axis=(0, 1))) + 2
+    gx, gy = np.meshgrid(np.linspace(low[0], high[0], 200), np.linspace(low[1], high[1], 200))
+    field = np.zeros_like(gx)
+    for j in range(len(c)):
+        d = np.stack([gx - final[j, 0], gy - final[j, 1]], axis=-1)
+        quad = np.einsum("...a,ab,...b->...", d, np.linalg.inv(sigma[j]), d)
+        field += c[j] / (2 * np.pi * np.sqrt(np.linalg.det(sigma[j]))) * np.exp(-0.5 * quad)
+    ax.contourf(gx, gy, field, levels=12, cmap="Reds", alpha=0.35)
+    for i in range(log.robots.shape[1]):
+        ax.plot(log.robots[:, i, 0], log.robots[:, i, 1], "k.-", ms=2, lw=0.6,
+                label="robots" if i == 0 else None)
+        ax.plot(*log.robots[0, i], "ko", mfc="white")
+    for j in range(log.targets.shape[1]):
+        ax.plot(log.targets[:, j, 0], log.targets[:, j, 1], "s-", color="red", ms=2, lw=0.8,
+                label="targets" if j == 0 else None)
+        if log.steps:
+            ax.plot(log.estimate[:, j, 0], log.estimate[:, j, 1], ".", color="tab:blue",
+                    ms=2, alpha=0.5, label="estimates" if j == 0 else None)
+    for step, robot, _, _ in log.failures:
+        ax.plot(*log.robots[step + 1, robot], "x", color="orange", ms=9, mew=2)
+    ax.plot([], [], "x", color="orange", label="sensor failure")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.legend(loc="upper left", fontsize=7)
+
+
+def _failure_lines(log, ax) -> None:
+    for k, step in enumerate(np.unique(log.failures[:, 0]) if len(log.failures) else []):
+        ax.axvline(step, color="orange", lw=0.8, ls=":", label="failure" if k == 0 else None)
+
+
+def save_figures(log: EpisodeLog, folder) -> list[Path]:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    title = f"{log.scenario} · {log.controller}{'' if log.risk_aware else ' · no-risk'} · seed {log.seed}"
+    written = []
+
+    fig, ax = plt.subplots(figsize=(7, 6))
+    trails(log, ax)
+    ax.set_title(title, fontsize=9)
+    written.append(_save(fig, folder / "trails.png"))
+
+    steps = np.arange(log.steps)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    trace = log.filter_trace()
+    for j in range(trace.shape[1]):
+        ax.semilogy(steps, trace[:, j], label=f"Tr(P_{j + 1})")
+    for j, rho in enumerate(log.problem_template["params"]["rho1"]):
+        ax.axhline(rho, color=f"C{j}", ls="--", lw=0.8, label=f"ρ1_{j + 1}")
+    _failure_lines(log, ax)
+    ax.set_xlabel("step")
+    ax.set_ylabel("tracking error Tr(P_j)")
+    ax.legend(fontsize=7)
+    ax.set_title(title, fontsize=9)
+    written.append(_save(fig, folder / "trace_P.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.step(np.arange(len(log.delta)), log.delta, where="post")
+    ax.axhline(0, color="k", lw=0.6)
+    _failure_lines(log, ax)
+    ax.set_xlabel("step")
+    ax.set_ylabel("sensing margin Δ")
+    ax.set_title(title, fontsize=9)
+    written.append(_save(fig, folder / "delta.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.plot(steps, 1e3 * log.solve_time, ".", ms=3)
+    ax.set_xlabel("step")
+    ax.set_ylabel("controller solve time [ms]")
+    ax.set_title(title, fontsize=9)
+    written.append(_save(fig, folder / "solve_time.png"))
+    return written
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,19 @@
+<!-- The arena: floor, lights and a top-down camera. Robots and targets are attached at run
+     time (mjtrack.sim.world), one copy per team member and target, with name prefixes. -->
+<mujoco model="mjtrack scene">
+  <option timestep="0.002" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <visual>
+    <global offwidth="1920" offheight="1080"/>
+    <quality shadowsize="2048"/>
+  </visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.92 0.92 0.9" rgb2="0.86 0.86 0.84"
+             width="512" height="512" mark="edge" markrgb="0.75 0.75 0.75"/>
+    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="0 0 30" dir="0 0 -1" directional="true" diffuse="0.8 0.8 0.8"/>
+    <geom name="floor" type="plane" size="40 40 0.1" material="grid" contype="0" conaffinity="0"/>
+    <camera name="top" pos="0 0 30" xyaxes="1 0 0 0 1 0" fovy="45"/>
+  </worldbody>
+</mujoco>
