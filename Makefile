@@ -29,10 +29,14 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: setup
-	$(VENV)/bin/mjtrack step-eval tests/data/paper-exp1-step0.json
+	$(VENV)/bin/mjtrack run paper-exp1 --out renders/paper-exp1
 
 test: setup
 	$(PYTHON) -m pytest -q
 
 clean:
 	rm -rf $(VENV) *.egg-info
+
+bench: setup
+	$(PYTHON) benchmarks/controllers.py
+	$(PYTHON) benchmarks/simulation.py paper-exp2

@@ -1,0 +1,165 @@
+"""The simulation: models, the closed loop of MODEL.md §10, logs, determinism, faults."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjtrack import controllers
+from mjtrack import scenario as scenarios
+from mjtrack.cli import main
+from mjtrack.controllers import Controller, Solution
+from mjtrack.sim.episode import run_episode
+from mjtrack.sim.log import EpisodeLog
+from mjtrack.sim.world import World, model_path
+
+ARRIVAL_TOLERANCE = 5e-3  # metres, after one control period (1.5% of d_m)
+
+
+@pytest.mark.parametrize("name", ["scene.xml", "robot/robot.xml", "target/target.xml"])
+def test_every_model_compiles_and_steps_without_warnings(name):
+    model = mujoco.MjModel.from_xml_path(model_path(name))
+    data = mujoco.MjData(model)
+    data.ctrl[:] = 0.5 if model.nu else 0.0
+    for _ in range(200):
+        mujoco.mj_step(model, data)
+    assert all(w.number == 0 for w in data.warning)
+    assert np.all(np.isfinite(data.qpos))
+
+
+def test_world_reaches_planned_points():
+    world = World(3, 2, 0.002)
+    world.reset(np.array([[0, 0], [3, 0], [6, 0.0]]), np.array([[0, 5], [4, 5.0]]))
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        angle = rng.uniform(0, 2 * np.pi, 3)
+        goal = world.robot_positions() + 0.33 * np.stack([np.cos(angle), np.sin(angle)], 1)
+        targets = world.target_positions() + rng.normal(scale=0.05, size=(2, 2))
+        world.drive(goal, targets, 50)
+        assert np.abs(world.robot_positions() - goal).max() < ARRIVAL_TOLERANCE
+        assert np.abs(world.target_positions() - targets).max() < ARRIVAL_TOLERANCE
+    assert all(w.number == 0 for w in world.data.warning)
+
+
+def short(name="paper-exp1", **options):
+    return scenarios.load(name).with_options(**{"steps": 12, **options})
+
+
+def test_same_seed_same_log_different_seed_different():
+    a = run_episode(short(), controllers.create("scp", 2, 2))
+    b = run_episode(short(), controllers.create("scp", 2, 2))
+    c = run_episode(short(seed=1), controllers.create("scp", 2, 2))
+    for name in ("robots", "targets", "estimate", "covariance", "gamma", "delta", "states"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert not np.array_equal(a.estimate, c.estimate)
+
+
+class Scripted(Controller):
+    """Moves robot 0 straight at target 0's estimate, robot 1 stays; records what it saw."""
+
+    name = "scripted"
+
+    def __init__(self, n, m):
+        super().__init__(n, m)
+        self.seen = []
+
+    def solve(self, problem):
+        self.seen.append(problem)
+        x = problem.robots.copy()
+        gap = problem.target_mean[0] - x[0]
+        x[0] += gap / max(np.linalg.norm(gap), 1e-9) * min(problem.params.d_m,
+                                                           np.linalg.norm(gap))
+        return Solution(x=x)
+
+
+def test_loop_order_and_forced_failure():
+    sc = short(steps=20, failure_scale=1e6)
+    controller = Scripted(2, 2)
+    log = run_episode(sc, controller)
+    # step 1 of §10: the controller plans from the positions MuJoCo reports, with P⁻ for t+1
+    for t, problem in enumerate(controller.seen):
+        assert np.array_equal(problem.robots, log.robots[t])
+        assert np.allclose(problem.target_cov, log.covariance[t] + 2.0 * np.eye(2))
+        assert np.array_equal(problem.gamma, log.gamma[t])
+    # step 3: robots reach the plan; step 4: failures at (x_{t+1}, e_{t+1}) shrink Γ
+    assert np.abs(log.robots[1:] - log.planned).max() < ARRIVAL_TOLERANCE
+    assert len(log.failures) > 0
+    step, robot, sensor, _ = log.failures[0]
+    assert log.gamma[step, robot, sensor] == 1 and log.gamma[step + 1, robot, sensor] == 0
+    assert log.gamma[-1].sum() < log.gamma[0].sum()
+    # step 5: Δ recomputed; all sensors lost: the run goes on prediction-only, unobservable
+    assert log.delta[-1] <= 0
+    assert log.steps == 20 and np.all(np.isfinite(log.covariance))
+
+
+class Faulty(Controller):
+    name = "faulty"
+
+    def solve(self, problem):
+        step = len(getattr(self, "calls", []))
+        self.calls = [*getattr(self, "calls", []), step]
+        if step == 1:
+            raise RuntimeError("boom")
+        if step == 2:
+            return Solution(x=problem.robots + 5.0)
+        return Solution(x=problem.robots)
+
+
+def test_faulty_controller_does_not_stop_the_run():
+    log = run_episode(short(steps=5), Faulty(2, 2))
+    assert log.steps == 5
+    assert list(log.status[:3]) == ["optimal", "controller_error", "controller_error"]
+    assert "boom" in log.error[1] and "move limit" in log.error[2]
+    assert np.allclose(log.planned[1], log.robots[1]) and np.allclose(log.planned[2],
+                                                                      log.robots[2])
+
+
+def test_log_round_trip_and_dumped_step_solves_the_same(tmp_path):
+    log = run_episode(short(), controllers.create("scp", 2, 2))
+    log.save(tmp_path)
+    again = EpisodeLog.load(tmp_path)
+    for name in ("robots", "planned", "states", "failures", "status", "delta"):
+        assert np.array_equal(getattr(log, name), getattr(again, name))
+    assert again.problem_template == log.problem_template
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["steps"] == 12
+    t = 7
+    problem = again.step_problem(t)
+    assert problem.evaluate(log.planned[t]).objective == pytest.approx(log.objective[t],
+                                                                       rel=1e-12)
+    fresh = controllers.create("hold", 2, 2).plan(problem)
+    assert np.array_equal(fresh.x, log.robots[t])
+    world = World(2, 2, log.timestep)
+    world.set_state(again.states[t])
+    assert np.allclose(world.robot_positions(), log.robots[t])
+
+
+@pytest.mark.parametrize("scenario", scenarios.bundled_names())
+@pytest.mark.parametrize("controller", controllers.names())
+def test_short_run_of_every_bundled_scenario_with_every_controller(scenario, controller):
+    try:
+        cls = controllers.get(controller)
+        sc = short(scenario, steps=4)
+        instance = cls(sc.n_robots, sc.n_targets)
+    except ImportError:
+        pytest.skip(f"{controller} not installed")
+    log = run_episode(sc, instance, controller)
+    assert log.steps == 4 and "controller_error" not in log.status
+    assert np.all(np.linalg.norm(log.planned - log.robots[:-1], axis=2) <= 0.33 + 1e-9)
+
+
+def test_run_cli_writes_log_and_plots(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "paper-exp1", "--steps", "5", "--out", str(out), "--quiet",
+                 "--dump-step", "2", "--no-risk"]) == 0
+    for name in ("episode.npz", "summary.json", "trails.png", "trace_P.png", "delta.png",
+                 "solve_time.png", "step-0002.json"):
+        assert (out / name).stat().st_size > 0, name
+    assert not json.loads((out / "summary.json").read_text())["risk_aware"]
+    assert str(out) in capsys.readouterr().out
+
+
+def test_run_cli_refuses_an_unknown_controller_before_running(tmp_path, capsys):
+    assert main(["run", "paper-exp1", "--controller", "nope", "--out", str(tmp_path)]) == 2
+    assert "valid names" in capsys.readouterr().err and not any(tmp_path.iterdir())
