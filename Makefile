@@ -5,7 +5,7 @@ STAMP  := $(VENV)/.installed
 DEBIAN_PACKAGES := libosmesa6 libgl1 libegl1
 EXTRAS ?= test,snopt
 
-.PHONY: setup system-packages demo test bench clean
+.PHONY: setup system-packages demo test bench lint clean
 
 setup: system-packages $(STAMP)
 
@@ -40,3 +40,6 @@ clean:
 bench: setup
 	$(PYTHON) benchmarks/controllers.py
 	$(PYTHON) benchmarks/simulation.py paper-exp2
+
+lint: setup
+	$(VENV)/bin/ruff check .

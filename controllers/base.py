@@ -99,7 +99,7 @@ class Controller(abc.ABC):
     def solve(self, problem: StepProblem) -> Solution:
         """Solve the program ``problem`` states (risk-aware or the no-risk ablation)."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - an optional hook, empty by design
         """Forget anything carried between steps (warm starts); called at an episode's start."""
 
     def plan(self, problem: StepProblem) -> StepResult:

@@ -169,7 +169,8 @@ class SCPController(Controller):
         converged = False
         iterations = 0
         qp_solves = 0
-        for iterations in range(1, self.max_iterations + 1):
+        for iteration in range(1, self.max_iterations + 1):
+            iterations = iteration
             lin = problem.linearise(x)
             lin_g = lin.g if problem.has_risk_constraint else 0.0
             if not np.any(mu):

@@ -13,8 +13,7 @@ from .base import Controller, Solution, project_to_move_limit
 def _pydrake():
     try:
         from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
-        from pydrake.solvers import MathematicalProgram, SnoptSolver, SolutionResult, \
-            SolverOptions
+        from pydrake.solvers import MathematicalProgram, SnoptSolver, SolutionResult, SolverOptions
     except ImportError:
         raise ImportError("the snopt controller needs pydrake: pip install 'mjtrack[snopt]'"
                           ) from None

@@ -79,8 +79,8 @@ class OsqpSubproblem:
     """The QP on one ``osqp.OSQP`` object, set up once; each solve updates q, l, u and the
     values of P and A in place (same sparsity) and warm-starts from the last solution."""
 
-    SETTINGS = dict(verbose=False, polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=4000, sigma=1e-4,
-                    warm_starting=True, polish_refine_iter=5)
+    SETTINGS = dict(verbose=False, polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=4000,
+                    sigma=1e-4, warm_starting=True, polish_refine_iter=5)
 
     def __init__(self, layout: Layout):
         self.layout = layout

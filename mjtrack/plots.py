@@ -54,7 +54,8 @@ def _failure_lines(log, ax) -> None:
 def save_figures(log: EpisodeLog, folder) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    title = f"{log.scenario} · {log.controller}{'' if log.risk_aware else ' · no-risk'} · seed {log.seed}"
+    arm = "" if log.risk_aware else " · no-risk"
+    title = f"{log.scenario} · {log.controller}{arm} · seed {log.seed}"
     written = []
 
     fig, ax = plt.subplots(figsize=(7, 6))

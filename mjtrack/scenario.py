@@ -14,8 +14,13 @@ import yaml
 
 from mjtrack import validation as v
 from mjtrack.errors import InputError
-from mjtrack.model.problem import (DIM, ProgramParameters, StepProblem, check_deployment,
-                                   check_risk_peak)
+from mjtrack.model.problem import (
+    DIM,
+    ProgramParameters,
+    StepProblem,
+    check_deployment,
+    check_risk_peak,
+)
 from mjtrack.model.sensors import SensorCatalogue
 from mjtrack.paths import path_extent
 
@@ -240,8 +245,8 @@ def _list(value, field_name):
 
 def _sensors(value) -> tuple[SensorType, ...]:
     out = []
-    for l, entry in enumerate(_list(value, "sensors")):
-        where = f"sensors[{l}]"
+    for index, entry in enumerate(_list(value, "sensors")):
+        where = f"sensors[{index}]"
         entry = v.require_mapping(entry, where)
         v.check_keys(entry, where, required=("name", "h", "w", "lam"))
         if not isinstance(entry["name"], str) or not entry["name"]:

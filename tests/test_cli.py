@@ -7,8 +7,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import DATA
+
 from mjtrack.cli import main
 from mjtrack.model.problem import StepProblem
 

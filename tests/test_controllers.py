@@ -5,11 +5,11 @@ import textwrap
 
 import numpy as np
 import pytest
+from mjtrack.controllers import subproblem as sp
+from mjtrack.controllers.scp import SCPController
 
 from mjtrack import controllers
 from mjtrack.cli import main
-from mjtrack.controllers import subproblem as sp
-from mjtrack.controllers.scp import SCPController
 from mjtrack.errors import InputError
 from mjtrack.generate import random_problem
 from mjtrack.model.problem import StepProblem

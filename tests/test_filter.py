@@ -16,9 +16,9 @@ def hand_update(mean, cov, z, gamma, robots, sensors):
     rows, variances = [], []
     for i, row in enumerate(gamma):
         r = np.linalg.norm(robots[i] - mean)
-        for l in np.flatnonzero(row):
-            rows.append(sensors.h[l])
-            variances.append(1.0 / (sensors.w[l] * np.exp(-sensors.lam[l] * r)))
+        for kind in np.flatnonzero(row):
+            rows.append(sensors.h[kind])
+            variances.append(1.0 / (sensors.w[kind] * np.exp(-sensors.lam[kind] * r)))
     if not rows:
         return mean, cov
     h, big_r = np.array(rows), np.diag(variances)

@@ -5,11 +5,11 @@ import json
 import mujoco
 import numpy as np
 import pytest
+from mjtrack.controllers import Controller, Solution
 
 from mjtrack import controllers
 from mjtrack import scenario as scenarios
 from mjtrack.cli import main
-from mjtrack.controllers import Controller, Solution
 from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
 from mjtrack.sim.world import World, model_path
@@ -163,3 +163,13 @@ def test_run_cli_writes_log_and_plots(tmp_path, capsys):
 def test_run_cli_refuses_an_unknown_controller_before_running(tmp_path, capsys):
     assert main(["run", "paper-exp1", "--controller", "nope", "--out", str(tmp_path)]) == 2
     assert "valid names" in capsys.readouterr().err and not any(tmp_path.iterdir())
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_steps_done():
+    def interrupt(step):
+        if step == 3:
+            raise KeyboardInterrupt
+
+    log = run_episode(short(steps=10), controllers.create("scp", 2, 2), progress=interrupt)
+    assert log.interrupted and log.steps == 3
+    assert len(log.robots) == 4 and len(log.delta) == 4 and len(log.states) == 4

@@ -398,9 +398,9 @@ def check_deployment(gamma, gamma_deploy, sensors, transition, horizon, gamma_fi
     """Γ ⊆ Γ⁰, and Γ⁰ must observe the targets (MODEL.md §7)."""
     extra = np.argwhere((gamma == 1) & (gamma_deploy == 0))
     if extra.size:
-        i, l = extra[0]
-        raise InputError(f"{gamma_field}[{i}][{l}]",
-                         f"robot {i} has working sensor {l}, which {deploy_field} lacks")
+        i, kind = extra[0]
+        raise InputError(f"{gamma_field}[{i}][{kind}]",
+                         f"robot {i} has working sensor {kind}, which {deploy_field} lacks")
     powers = transition_powers(transition, horizon)
     types = np.flatnonzero(gamma_deploy.any(axis=0))
     if minimal_observable_count(types, sensors.outer, powers) is None:
