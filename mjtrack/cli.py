@@ -74,17 +74,24 @@ def answer_json(problem: StepProblem, x, controller: str, status, extra: dict) -
     return out
 
 
-def cmd_step_eval(args) -> int:
-    status = 0
-    for name in args.files:
+def each_step_file(files, outcome: dict):
+    """Yield (name, StepProblem) of each valid file; a bad one gets its one-line error and
+    sets ``outcome["status"]`` to 2, and the others are still read."""
+    for name in files:
         try:
             problem = StepProblem.load(name)
         except InputError as error:
             _fail(f"{name}: {error}")
-            status = EXIT_BAD_INPUT
+            outcome["status"] = EXIT_BAD_INPUT
             continue
+        yield name, problem
+
+
+def cmd_step_eval(args) -> int:
+    outcome = {"status": 0}
+    for name, problem in each_step_file(args.files, outcome):
         print(json.dumps(answer_json(problem, problem.robots, "x0", None, {"file": name})))
-    return status
+    return outcome["status"]
 
 
 def cmd_controllers(args) -> int:
@@ -104,21 +111,15 @@ def cmd_solve_step(args) -> int:
     from mjtrack import controllers
 
     cls = controllers.get(args.controller)
-    status = 0
+    outcome = {"status": 0}
     built: dict = {}
-    for name in args.files:
-        try:
-            problem = StepProblem.load(name)
-        except InputError as error:
-            _fail(f"{name}: {error}")
-            status = EXIT_BAD_INPUT
-            continue
+    for _, problem in each_step_file(args.files, outcome):
         size = (problem.n_robots, problem.n_targets)
         if size not in built:
             built[size] = cls(*size)
         result = built[size].plan(problem)
         print(json.dumps(result.to_json(args.controller)), flush=True)
-    return status
+    return outcome["status"]
 
 
 def cmd_run(args) -> int:

@@ -23,3 +23,14 @@ def exp1_step_dict():
 @pytest.fixture
 def exp1():
     return scenarios.load("paper-exp1")
+
+
+def set_path(path, value):
+    """A mutation for bad-input tables: set ``data[path[0]][path[1]]... = value``."""
+    def change(data):
+        node = data
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+        return data
+    return change

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import set_path
 
 from mjtrack.errors import InputError
 from mjtrack.model.problem import StepProblem
@@ -89,14 +90,7 @@ def test_round_trip_is_identical(tmp_path, exp1_step_dict):
         assert json.loads((tmp_path / "step.json").read_text()) == problem.to_dict()
 
 
-def _set(path, value):
-    def change(data):
-        node = data
-        for key in path[:-1]:
-            node = node[key]
-        node[path[-1]] = value
-        return data
-    return change
+_set = set_path
 
 
 BAD = [

@@ -5,6 +5,7 @@ import copy
 import numpy as np
 import pytest
 import yaml
+from conftest import set_path
 
 from mjtrack import scenario as scenarios
 from mjtrack.errors import InputError
@@ -37,14 +38,7 @@ def base():
     return yaml.safe_load(scenarios.resolve("paper-exp1").read_text())
 
 
-def _set(path, value):
-    def change(data):
-        node = data
-        for key in path[:-1]:
-            node = node[key]
-        node[path[-1]] = value
-        return data
-    return change
+_set = set_path
 
 
 BAD = [
