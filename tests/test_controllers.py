@@ -220,3 +220,12 @@ def test_solve_step_cli_bad_file_does_not_stop_the_rest(tmp_path, capsys):
     answer = json.loads(out.out)
     assert answer["controller"] == "scp" and answer["status"] == "optimal"
     assert "bad.json" in out.err
+
+
+def test_entry_point_plugins_are_registered(monkeypatch):
+    from mjtrack.controllers import registry
+
+    monkeypatch.setattr(registry, "_plugins",
+                        lambda: {"held": "mjtrack.controllers.base:HoldController"})
+    assert "held" in controllers.names()
+    assert controllers.get("held") is controllers.HoldController

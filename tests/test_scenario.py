@@ -89,3 +89,20 @@ def test_options_override_without_mutating(exp1):
     changed = exp1.with_options(risk_aware=False, seed=5, steps=3)
     assert (changed.program.risk_aware, changed.seed, changed.steps) == (False, 5, 3)
     assert exp1.program.risk_aware and exp1.seed == 0
+
+
+def test_waypoint_and_random_walk_paths():
+    target = scenarios.Target(
+        start=(0.0, 0.0),
+        path=scenarios.TargetPath(kind="waypoints", points=((1.0, 0.0), (1.0, 1.0)), speed=0.25,
+                                  loop=True),
+        process_noise=np.eye(2), filter_q=np.eye(2), transition=np.eye(2), risk_c=1.0,
+        risk_sigma=np.eye(2))
+    path = nominal_trajectory(target, 12)
+    assert np.allclose(path[4], [1.0, 0.0]) and np.allclose(path[8], [1.0, 1.0])
+    assert np.allclose(np.linalg.norm(np.diff(path[:8], axis=0), axis=1), 0.25)
+    walk = scenarios.Target(**{**target.__dict__,
+                               "path": scenarios.TargetPath(kind="random_walk", step_std=0.1)})
+    steps = scripted_inputs(walk, 5000, np.random.default_rng(3))
+    assert steps.std() == pytest.approx(0.1, rel=0.05)
+    assert np.array_equal(steps, scripted_inputs(walk, 5000, np.random.default_rng(3)))

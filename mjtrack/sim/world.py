@@ -29,6 +29,8 @@ class World:
     A body's planar position is its two slide joints' qpos; a command is the target velocity
     of its two velocity actuators."""
 
+    COMMAND_EVERY = 5
+
     def __init__(self, n_robots: int, n_targets: int, timestep: float):
         self.model = compose(n_robots, n_targets, timestep)
         self.data = mujoco.MjData(self.model)
@@ -76,16 +78,20 @@ class World:
     def drive(self, robot_goals: np.ndarray, target_goals: np.ndarray, substeps: int) -> None:
         """Drive every body to its goal over one control period of ``substeps`` physics steps.
 
-        The command is re-evaluated each physics step as the velocity that closes the remaining
-        gap in the remaining time, so bodies arrive rather than overshoot; the last few steps
-        keep a floor on the time left so the command stays bounded.
+        The command is re-evaluated every ``COMMAND_EVERY`` physics steps as the velocity that
+        closes the remaining gap in the remaining time, so bodies arrive rather than overshoot;
+        the time left has a floor of 3 steps so the command stays bounded. Re-evaluating in
+        chunks rather than every physics step keeps the Python loop out of the physics time.
         """
         dt = self.model.opt.timestep
-        for k in range(substeps):
-            remaining = max(substeps - k, 3) * dt
+        done = 0
+        while done < substeps:
+            chunk = min(self.COMMAND_EVERY, substeps - done)
+            remaining = max(substeps - done, 3) * dt
             self.command((robot_goals - self.robot_positions()) / remaining,
                          (target_goals - self.target_positions()) / remaining)
-            self.step()
+            mujoco.mj_step(self.model, self.data, nstep=chunk)
+            done += chunk
         self.command(np.zeros((self.n_robots, 2)), np.zeros((self.n_targets, 2)))
         self.data.qvel[self._robot_v] = 0.0
         self.data.qvel[self._target_v] = 0.0
