@@ -136,8 +136,8 @@ class SCPController(Controller):
             spacing_normal=normal, spacing_rhs=spacing_rhs, spacing_cost=nu,
             dx_lower=lower, dx_upper=upper)
 
-    def _model_merit(self, problem, data: QPData, dx: np.ndarray, nu: float,
-                     lin_f, lin_g, offset) -> float:
+    def _model_merit(self, problem, data: QPData, pairs: np.ndarray, dx: np.ndarray,
+                     nu: float, lin_f, lin_g, offset) -> float:
         """The QP's own model of the merit at step dx (dx = 0: the merit at x)."""
         params = problem.params
         step = dx.reshape(-1, 2)
@@ -147,7 +147,7 @@ class SCPController(Controller):
             g = lin_g + data.grad_g @ dx
             value += params.w2 / problem.delta_eff * max(0.0, g - params.rho2) ** 2
         if len(data.spacing_rhs):
-            i, k = self._pairs[:, 0], self._pairs[:, 1]
+            i, k = pairs[:, 0], pairs[:, 1]
             lhs = np.einsum("pa,pa->p", data.spacing_normal, step[i] - step[k])
             value += nu * max(0.0, float(np.max(data.spacing_rhs - lhs)))
         curvature = np.einsum("na,nab,nb->", step, data.hessian - 2 * self.tie_break * np.eye(2),
@@ -157,7 +157,7 @@ class SCPController(Controller):
 
     def solve(self, problem: StepProblem) -> Solution:
         nu = self._penalty(problem)
-        pairs = self._pairs = self._screened_pairs(problem)
+        pairs = self._screened_pairs(problem)
         qp = self._subproblem(problem, pairs)
         osqp_before = getattr(qp, "osqp_time_s", 0.0)
 
@@ -187,10 +187,10 @@ class SCPController(Controller):
                 solver_error = True
                 break
             offset = x - problem.robots
-            predicted = (self._model_merit(problem, data, np.zeros_like(solution.dx), nu, lin.f,
-                                           lin_g, offset)
-                         - self._model_merit(problem, data, solution.dx, nu, lin.f, lin_g,
-                                             offset))
+            predicted = (self._model_merit(problem, data, pairs, np.zeros_like(solution.dx), nu,
+                                           lin.f, lin_g, offset)
+                         - self._model_merit(problem, data, pairs, solution.dx, nu, lin.f,
+                                             lin_g, offset))
             if predicted <= self.tolerance * max(1.0, abs(merit)):
                 converged = True
                 break
