@@ -133,6 +133,20 @@ def test_log_round_trip_and_dumped_step_solves_the_same(tmp_path):
     world = World(2, 2, log.timestep)
     world.set_state(again.states[t])
     assert np.allclose(world.robot_positions(), log.robots[t])
+    assert np.array_equal(again.motion, log.motion)
+
+
+def test_motion_runs_through_every_logged_state():
+    log = run_episode(short(), controllers.create("scp", 2, 2))
+    world = World(2, 2, log.timestep)
+    per_step = -(-round(log.control_period / log.timestep) // World.COMMAND_EVERY)
+    assert log.motion.shape == (1 + log.steps * per_step, world.model.nq)
+    assert np.all(np.diff(log.motion_time) > 0)
+    for t in range(log.steps + 1):
+        row = t * per_step
+        assert log.motion_time[row] == pytest.approx(t * log.control_period)
+        robots, targets = world.qpos_positions(log.motion[row])
+        assert np.array_equal(robots, log.robots[t]) and np.array_equal(targets, log.targets[t])
 
 
 @pytest.mark.parametrize("scenario", scenarios.bundled_names())

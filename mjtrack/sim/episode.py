@@ -84,7 +84,7 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
                                     "predicted_mean", "predicted_cov", "gamma", "delta",
                                     "objective", "trace_P", "trace_Oinv", "solve_time",
                                     "physics_time", "filter_time", "controller_time",
-                                    "states", "status", "error")}
+                                    "states", "status", "error", "motion", "motion_time")}
     failures: list = []
     template = None
 
@@ -95,6 +95,8 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
         record["states"].append(world.get_state())
 
     observe()
+    record["motion"].append(world.data.qpos[None].copy())
+    record["motion_time"].append(np.array([world.data.time]))
     powers = None
     interrupted = False
     try:
@@ -129,7 +131,7 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
 
             target_goals = (np.einsum("jab,jb->ja", transition, e_t) + inputs[t]
                             + np.einsum("jab,jb->ja", noise_root, rng.standard_normal((m, 2))))
-            world.drive(planned, target_goals, scenario.substeps)
+            motion_time, motion = world.drive(planned, target_goals, scenario.substeps)
             driven = time.perf_counter()
 
             record["planned"].append(planned)
@@ -143,6 +145,8 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
             record["solve_time"].append(solve_time)
             record["status"].append(status)
             record["error"].append(error)
+            record["motion"].append(motion)
+            record["motion_time"].append(motion_time)
             failures += apply_failures(gamma, world.robot_positions(), world.target_positions(),
                                        scenario, rng, t)
             observe()
@@ -164,10 +168,14 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
                      "filter_time", "controller_time", "physics_time"):
             del record[name][done:]
         del record["delta"][done + 1:]
+        del record["motion"][done + 1:]
+        del record["motion_time"][done + 1:]
 
     if template is None:
         template = scenario.step_problem(scenario.robot_starts(), gamma_deploy,
                                          initial_mean, prior_cov).to_dict()
+    record["motion"] = np.concatenate(record["motion"])
+    record["motion_time"] = np.concatenate(record["motion_time"])
     arrays = {name: np.asarray(values) for name, values in record.items()
               if name not in ("status", "error")}
     empty = {"planned": (0, n, 2), "estimate": (0, m, 2), "covariance": (0, m, 2, 2),

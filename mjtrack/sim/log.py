@@ -12,7 +12,7 @@ from mjtrack.model.problem import StepProblem
 ARRAYS = ("robots", "targets", "planned", "estimate", "covariance", "predicted_mean",
           "predicted_cov", "gamma", "delta", "objective", "trace_P", "trace_Oinv",
           "solve_time", "physics_time", "filter_time", "controller_time", "states", "failures",
-          "status", "error")
+          "status", "error", "motion", "motion_time")
 
 
 @dataclass
@@ -24,7 +24,10 @@ class EpisodeLog:
     status per step (or ``controller_error``) and ``error`` its message ('' when none);
     ``objective``, ``trace_P`` (f_j) and ``trace_Oinv`` (g) are the controller's answer
     evaluated at the x it returned; ``problem_template`` is the step file of step 0, from which
-    :meth:`step_problem` rebuilds any step."""
+    :meth:`step_problem` rebuilds any step; ``motion`` holds the full ``qpos`` at every
+    velocity-command update within the control periods (at simulation times
+    ``motion_time``, starting with the initial state), the motion a video replays between the
+    logged states."""
 
     scenario: str
     controller: str
@@ -50,6 +53,8 @@ class EpisodeLog:
     failures: np.ndarray
     status: np.ndarray
     error: np.ndarray
+    motion: np.ndarray
+    motion_time: np.ndarray
     problem_template: dict
     control_period: float
     timestep: float

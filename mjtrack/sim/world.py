@@ -75,16 +75,21 @@ class World:
     def step(self) -> None:
         mujoco.mj_step(self.model, self.data)
 
-    def drive(self, robot_goals: np.ndarray, target_goals: np.ndarray, substeps: int) -> None:
+    def drive(self, robot_goals: np.ndarray, target_goals: np.ndarray,
+              substeps: int) -> tuple[np.ndarray, np.ndarray]:
         """Drive every body to its goal over one control period of ``substeps`` physics steps.
 
         The command is re-evaluated every ``COMMAND_EVERY`` physics steps as the velocity that
         closes the remaining gap in the remaining time, so bodies arrive rather than overshoot;
         the time left has a floor of 3 steps so the command stays bounded. Re-evaluating in
         chunks rather than every physics step keeps the Python loop out of the physics time.
+
+        Returns the simulation time and the full ``qpos`` after each chunk: the motion within
+        the period, which a video replays between the logged states.
         """
         dt = self.model.opt.timestep
         done = 0
+        times, qpos = [], []
         while done < substeps:
             chunk = min(self.COMMAND_EVERY, substeps - done)
             remaining = max(substeps - done, 3) * dt
@@ -92,9 +97,16 @@ class World:
                          (target_goals - self.target_positions()) / remaining)
             mujoco.mj_step(self.model, self.data, nstep=chunk)
             done += chunk
+            times.append(self.data.time)
+            qpos.append(self.data.qpos.copy())
         self.command(np.zeros((self.n_robots, 2)), np.zeros((self.n_targets, 2)))
         self.data.qvel[self._robot_v] = 0.0
         self.data.qvel[self._target_v] = 0.0
+        return np.array(times), np.array(qpos)
+
+    def qpos_positions(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The robots' and targets' planar positions in rows of ``qpos`` (…×nq)."""
+        return qpos[..., self._robot_q], qpos[..., self._target_q]
 
     def get_state(self) -> np.ndarray:
         state = np.empty(self.state_size)
