@@ -1,4 +1,4 @@
-"""The ``mjtrack`` command line: headless runs, step files, scenarios."""
+"""The ``mjtrack`` command line: headless runs, videos, step files, scenarios."""
 
 import argparse
 import json
@@ -7,10 +7,11 @@ import sys
 import numpy as np
 
 from mjtrack import scenario as scenarios
-from mjtrack.errors import InputError
+from mjtrack.errors import InputError, RenderBackendError
 from mjtrack.model.problem import RESULT_FORMAT, StepProblem
 
 EXIT_BAD_INPUT = 2
+EXIT_NO_RENDERER = 3
 
 
 def _fail(message: str) -> None:
@@ -151,7 +152,80 @@ def cmd_run(args) -> int:
           f"mean team Tr(P) = {summary['mean_trace_P']:.4g}, "
           f"median solve {1e3 * (summary['solve_time_median_s'] or 0):.2f} ms")
     print(f"log, summary and plots in {out}/")
+    if args.render is not None and log.steps:
+        from mjtrack.render import EpisodeVideo
+
+        video = EpisodeVideo([log], **video_options(args))
+        _write_video(video, Path(args.render or f"{out}.mp4"), args.quiet)
     return 130 if log.interrupted else 0
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT`` in pixels."""
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise InputError("--size",
+                         f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
+    return width, height
+
+
+def video_options(args) -> dict:
+    return {"fps": args.fps, "size": parse_size(args.size), "trail": args.trail,
+            "speed": args.speed}
+
+
+def _write_video(video, out, quiet: bool) -> None:
+    import time
+
+    from tqdm import tqdm
+
+    started = time.perf_counter()
+    with tqdm(total=video.n_frames, unit="frame", desc=out.name, disable=quiet) as bar:
+        video.write(out, progress=lambda _: bar.update(1))
+    elapsed = time.perf_counter() - started
+    print(f"video {out}: {video.n_frames} frames, {video.size[0]}x{video.size[1]}, "
+          f"rendered in {elapsed:.1f} s ({video.n_frames / elapsed:.1f} frames/s)")
+
+
+def cmd_render(args) -> int:
+    from pathlib import Path
+
+    from mjtrack.render import EpisodeVideo
+    from mjtrack.sim.log import EpisodeLog
+
+    options = video_options(args)
+
+    def load(folder):
+        if not (Path(folder) / "episode.npz").is_file():
+            raise InputError("LOG_DIR", f"{folder} holds no episode log (episode.npz); "
+                                        "write one with 'mjtrack run'")
+        return EpisodeLog.load(folder)
+
+    folders = [Path(folder) for folder in args.logs]
+    if args.side_by_side:
+        if len(folders) != 2:
+            raise InputError("--side-by-side", f"needs two LOG_DIRs, got {len(folders)}")
+        out = Path(args.out or folders[0].parent / f"{folders[0].name}-vs-{folders[1].name}.mp4")
+        video = EpisodeVideo([load(f) for f in folders], labels=args.labels, **options)
+        _write_video(video, out, args.quiet)
+        return 0
+    if args.out and len(folders) > 1:
+        raise InputError("--out", "names one video; give one LOG_DIR or use --side-by-side")
+    for folder in folders:
+        out = Path(args.out or folder.with_name(folder.name + ".mp4"))
+        _write_video(EpisodeVideo([load(folder)], labels=args.labels, **options), out,
+                     args.quiet)
+    return 0
+
+
+def add_video_options(p) -> None:
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT, even (default 1280x720)")
+    p.add_argument("--trail", type=int, default=40,
+                   help="control steps of trail behind each body (default 40)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="simulated seconds per video second (default 1)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -185,7 +259,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dump-step", type=int, metavar="T",
                    help="also write step T's problem as a step file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_run)
+    p.add_argument("--render", nargs="?", const="", metavar="FILE.mp4",
+                   help="also render the episode's video (default <out>.mp4)")
+    add_video_options(p)
+    p.set_defaults(func=cmd_run, labels=None)
+
+    p = sub.add_parser("render", help="render episode logs as MP4 videos (offscreen)")
+    p.add_argument("logs", nargs="+", metavar="LOG_DIR", help="folders written by 'mjtrack run'")
+    p.add_argument("--out", help="the video file (default LOG_DIR.mp4 beside the folder)")
+    p.add_argument("--side-by-side", action="store_true",
+                   help="two LOG_DIRs in one video, left and right, on one framing")
+    p.add_argument("--labels", nargs="+", metavar="LABEL", help="one caption per LOG_DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_video_options(p)
+    p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("controllers", help="list the registered controllers")
     p.set_defaults(func=cmd_controllers)
@@ -199,6 +286,9 @@ def main(argv=None) -> int:
     except InputError as error:
         _fail(str(error))
         return EXIT_BAD_INPUT
+    except RenderBackendError as error:
+        _fail(str(error))
+        return EXIT_NO_RENDERER
     except KeyboardInterrupt:
         _fail("interrupted")
         return 130

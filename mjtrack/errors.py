@@ -12,3 +12,7 @@ class InputError(ValueError):
         self.field = field
         self.problem = problem
         super().__init__(f"{field}: {problem}" if field else problem)
+
+
+class RenderBackendError(RuntimeError):
+    """No OpenGL backend could open an offscreen context; the message says what to install."""

@@ -4,6 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import mjtrack  # noqa: F401 - before any test module imports mujoco: it picks MUJOCO_GL
 from mjtrack import scenario as scenarios
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,7 +17,7 @@
     <body name="base" pos="0 0 0.06" childclass="target">
       <joint name="x" axis="1 0 0"/>
       <joint name="y" axis="0 1 0"/>
-      <geom name="body_visual" class="visual" size="0.15 0.15 0.05"/>
+      <geom name="body_visual" class="visual" size="0.22 0.22 0.05"/>
       <geom name="body_collision" class="collision" size="0.15 0.15 0.05"/>
       <site name="marker" pos="0 0 0.06" size="0.04" rgba="0.9 0.9 0.9 1"/>
     </body>

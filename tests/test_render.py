@@ -1,0 +1,270 @@
+"""Videos: the MP4 itself, what its frames show against the camera projection of the log,
+atomic writing, the GL backend's errors, and the CLI."""
+
+import os
+import subprocess
+import sys
+
+import imageio.v2 as imageio
+import imageio_ffmpeg
+import mujoco
+import numpy as np
+import pytest
+from conftest import ROOT
+from scipy import ndimage
+
+from mjtrack import controllers
+from mjtrack import scenario as scenarios
+from mjtrack.cli import main
+from mjtrack.errors import InputError
+from mjtrack.render import EpisodeVideo
+from mjtrack.render.backend import open_renderer, scene_option
+from mjtrack.render.overlay import RISK_LEVELS, risk_level_radius
+from mjtrack.render.replay import frame_times
+from mjtrack.sim.episode import run_episode
+from mjtrack.sim.world import World
+
+FPS = 10
+STEPS = 12
+ROBOT_RADIUS = 0.25  # models/robot/robot.xml, visual geom
+TARGET_HALF = 0.22  # models/target/target.xml, visual geom
+
+
+def episode(steps=STEPS, **options):
+    sc = scenarios.load("paper-exp1").with_options(steps=steps, **options)
+    return run_episode(sc, controllers.create("scp", 2, 2), "scp")
+
+
+@pytest.fixture(scope="module")
+def log():
+    return episode()
+
+
+@pytest.fixture(scope="module")
+def clip(log, tmp_path_factory):
+    """A 640×480 video of the log without trails, decoded: (video, frames, meta)."""
+    video = EpisodeVideo([log], fps=FPS, size=(640, 480), trail=0)
+    out = video.write(tmp_path_factory.mktemp("clip") / "clip.mp4")
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = reader.__next__()
+    frames = np.array([np.frombuffer(f, np.uint8).reshape(480, 640, 3) for f in reader])
+    return video, frames, meta, out
+
+
+def expected_frames(log, fps=FPS, speed=1.0):
+    return int(np.ceil(log.steps * log.control_period * fps / speed - 1e-9)) + 1
+
+
+def test_frame_times_cover_the_episode_at_the_requested_rate():
+    times = frame_times(1.2, 10, 1.0)
+    assert len(times) == 13 and times[-1] == pytest.approx(1.2)
+    assert np.allclose(np.diff(times), 0.1)
+    doubled = frame_times(1.2, 10, 2.0)
+    assert len(doubled) == 7 and np.allclose(np.diff(doubled), 0.2)
+
+
+def test_mp4_is_h264_yuv420p_with_the_expected_frames(clip, log):
+    video, frames, meta, out = clip
+    assert meta["codec"] == "h264"
+    assert meta["pix_fmt"].startswith("yuv420p")
+    assert meta["size"] == (640, 480)
+    assert meta["fps"] == pytest.approx(FPS)
+    assert len(frames) == expected_frames(log) == video.n_frames
+    assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == len(frames)
+    assert imageio.get_reader(out).get_data(0).shape == (480, 640, 3)
+    assert all(np.abs(frames[k].astype(int) - frames[k + 1]).sum() > 0
+               for k in range(len(frames) - 1))
+
+
+def blobs(frame, mask):
+    """Centroids (column, row) and areas of the connected regions of ``mask``."""
+    labels, count = ndimage.label(mask)
+    index = np.arange(1, count + 1)
+    rows_cols = np.array(ndimage.center_of_mass(mask, labels, index)).reshape(-1, 2)
+    areas = ndimage.sum(mask, labels, index)
+    return rows_cols[:, ::-1], np.asarray(areas)
+
+
+def nearest_blob(frame, mask, expected):
+    centres, areas = blobs(frame, mask)
+    k = int(np.argmin(np.linalg.norm(centres - expected, axis=1)))
+    return centres[k], areas[k]
+
+
+def dark(frame):
+    return frame.max(axis=2) < 70
+
+
+def red(frame):
+    return (frame[..., 0] > 150) & (frame[..., 1] < 90) & (frame[..., 2] < 90)
+
+
+def blue(frame):
+    return (frame[..., 2] > 150) & (frame[..., 0] < 120) & (frame[..., 1] < 160)
+
+
+def test_robot_pixels_move_where_the_log_says(clip, log):
+    video, frames, _, _ = clip
+    framing, scale = video.framing, video.framing.pixels_per_metre
+    disc_area = np.pi * (ROBOT_RADIUS * scale) ** 2
+    last = len(frames) - 1
+    for i in range(2):
+        found = []
+        for k, t in ((0, 0), (last, log.steps)):
+            expected = framing.pixels(log.robots[t, i])
+            centre, area = nearest_blob(frames[k], dark(frames[k]), expected)
+            assert np.linalg.norm(centre - expected) < 1.5
+            assert 0.6 * disc_area < area < 1.4 * disc_area
+            found.append(centre)
+        moved_px = (found[1] - found[0]) * [1, -1]
+        moved = log.robots[-1, i] - log.robots[0, i]
+        assert np.linalg.norm(moved) * scale > 10
+        assert moved_px @ moved / (np.linalg.norm(moved_px) * np.linalg.norm(moved)) > 0.99
+
+
+def test_targets_and_estimates_appear_at_their_projection(clip, log):
+    video, frames, _, _ = clip
+    framing = video.framing
+    target_area = (2 * TARGET_HALF * framing.pixels_per_metre) ** 2
+    checked = 0
+    for k, t in enumerate(video.replays[0].step):
+        gap = np.linalg.norm(log.estimate[min(t, log.steps - 1)] - log.targets[t], axis=1)
+        for j in np.flatnonzero(gap > 0.8):
+            expected = framing.pixels(log.targets[t, j])
+            centre, area = nearest_blob(frames[k], red(frames[k]), expected)
+            assert np.linalg.norm(centre - expected) < 1.5
+            assert area > 0.6 * target_area
+            estimate = framing.pixels(log.estimate[min(t, log.steps - 1), j])
+            centre, _ = nearest_blob(frames[k], blue(frames[k]), estimate)
+            assert np.linalg.norm(centre - estimate) < 1.5
+            checked += 1
+    assert checked >= 5
+
+
+def test_risk_shading_surrounds_each_target(clip, log):
+    video, frames, _, _ = clip
+    framing, frame, t = video.framing, frames[0], 0
+    sigma = np.array(log.problem_template["risk"]["sigma"])
+    inner = risk_level_radius(max(RISK_LEVELS))
+    for j in range(2):
+        radius = inner * np.sqrt(np.linalg.eigvalsh(sigma[j]).min()) * 0.8
+        angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+        ring = log.targets[t, j] + radius * np.stack([np.cos(angles), np.sin(angles)], 1)
+        columns, rows = np.round(framing.pixels(ring)).astype(int).T
+        tint = frame[rows, columns, 0].astype(int) - frame[rows, columns, 1]
+        assert np.median(tint) > 25
+    floor = frame[240, 630].astype(int)
+    assert abs(floor[0] - floor[1]) < 10
+
+
+def test_failure_is_flagged_when_and_where_it_happens(tmp_path):
+    log = episode(steps=8, failure_scale=1e6)
+    assert len(log.failures)
+    video = EpisodeVideo([log], fps=FPS, size=(640, 480), trail=0)
+    replay = video.replays[0]
+    step, robot, _, _ = log.failures[0]
+    when = int(np.argmin(np.abs(replay.times - (step + 1) * log.control_period)))
+    where = np.round(video.framing.pixels(log.robots[step + 1, robot])).astype(int)
+    option = scene_option()
+    model = replay.world.model
+    with open_renderer(model, 640, 480, replay.max_geom()) as renderer:
+        camera = video.framing.camera(model)
+
+        def orange_near(k):
+            frame = replay.render(renderer, camera, option, k, legend=False)
+            patch = frame[where[1] - 12:where[1] + 13, where[0] - 12:where[0] + 13].astype(int)
+            return np.sum((patch[..., 0] > 200) & (patch[..., 1] > 90) & (patch[..., 1] < 190)
+                          & (patch[..., 2] < 80))
+
+        assert when > 0 and orange_near(when - 1) == 0
+        assert orange_near(when) > 30
+
+
+def test_interrupted_render_leaves_no_file(log, tmp_path):
+    video = EpisodeVideo([log], fps=FPS, size=(320, 240), trail=5)
+    out = tmp_path / "video.mp4"
+
+    def stop(frame):
+        if frame == 4:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        video.write(out, progress=stop)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_request_beyond_the_framebuffer_enlarges_it():
+    model = World(1, 1, 0.002).model
+    model.vis.global_.offwidth, model.vis.global_.offheight = 64, 48
+    with pytest.raises(ValueError, match="framebuffer"):
+        mujoco.Renderer(model, height=240, width=320)
+    with open_renderer(model, 320, 240, 100) as renderer:
+        assert renderer.render().shape == (240, 320, 3)
+    assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (320, 240)
+
+
+@pytest.mark.parametrize("options, field", [
+    ({"size": (641, 480)}, "size"), ({"size": (8, 8)}, "size"), ({"fps": 0}, "fps"),
+    ({"speed": -1.0}, "speed"), ({"trail": -2}, "trail"), ({"labels": ["a", "b"]}, "labels"),
+])
+def test_bad_video_options_name_the_field(log, options, field):
+    with pytest.raises(InputError) as error:
+        EpisodeVideo([log], **options)
+    assert error.value.field == field
+
+
+def run_cli(args, **env):
+    return subprocess.run([sys.executable, "-m", "mjtrack.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, **env})
+
+
+def test_missing_gl_backend_is_one_line_naming_the_package(log, tmp_path):
+    log.save(tmp_path / "log")
+    out = tmp_path / "log.mp4"
+    run = run_cli(["render", str(tmp_path / "log"), "--quiet"], MUJOCO_GL="osmesa",
+                  PYOPENGL_PLATFORM="egl")
+    assert run.returncode == 3
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "libosmesa6" in lines[0] and "Traceback" not in run.stderr
+    assert not out.exists()
+
+
+def test_mujoco_imported_before_the_backend_was_chosen_is_explained():
+    code = ("import os; os.environ.pop('MUJOCO_GL', None); import mujoco; import mjtrack\n"
+            "from mjtrack.render.backend import open_renderer\n"
+            "from mjtrack.sim.world import World\n"
+            "open_renderer(World(1, 1, 0.002).model, 64, 64, 100)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert "RenderBackendError" in run.stderr and "import mjtrack before mujoco" in run.stderr
+
+
+def test_cli_run_render_and_side_by_side(tmp_path, capsys):
+    common = ["--steps", "5", "--quiet", "--size", "320x240", "--fps", "10"]
+    assert main(["run", "paper-exp1", "--out", str(tmp_path / "aware"), "--render",
+                 *common]) == 0
+    assert main(["run", "paper-exp1", "--no-risk", "--out", str(tmp_path / "plain"),
+                 *common]) == 0
+    aware = tmp_path / "aware.mp4"
+    assert imageio_ffmpeg.count_frames_and_secs(str(aware))[0] == 6
+    assert main(["render", str(tmp_path / "aware"), str(tmp_path / "plain"), "--side-by-side",
+                 "--labels", "risk-aware", "no-risk", "--quiet", "--size", "640x240",
+                 "--fps", "10"]) == 0
+    both = tmp_path / "aware-vs-plain.mp4"
+    reader = imageio.get_reader(both)
+    assert reader.get_meta_data()["size"] == (640, 240)
+    frame = reader.get_data(3)
+    assert np.abs(frame[:, :320].astype(int) - frame[:, 320:]).mean() > 1
+    assert "aware-vs-plain.mp4: 6 frames" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["render", "NOWHERE"], "holds no episode log"),
+    (["render", "A", "--side-by-side"], "needs two LOG_DIRs"),
+    (["render", "A", "--size", "big"], "WIDTHxHEIGHT"),
+])
+def test_bad_render_arguments_exit_2(args, message, capsys):
+    assert main(args) == 2
+    assert message in capsys.readouterr().err
