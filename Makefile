@@ -29,7 +29,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: setup
-	$(VENV)/bin/mjtrack run paper-exp1 --out renders/paper-exp1
+	$(VENV)/bin/mjtrack run paper-exp1 --out renders/paper-exp1 --render
 
 test: setup
 	$(PYTHON) -m pytest -q
@@ -40,6 +40,7 @@ clean:
 bench: setup
 	$(PYTHON) benchmarks/controllers.py
 	$(PYTHON) benchmarks/simulation.py paper-exp2
+	$(PYTHON) benchmarks/render.py paper-exp1
 
 lint: setup
 	$(VENV)/bin/ruff check .

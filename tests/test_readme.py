@@ -3,6 +3,7 @@
 import re
 import subprocess
 
+import imageio_ffmpeg
 from conftest import ROOT
 
 
@@ -26,3 +27,6 @@ def test_make_demo_runs_the_main_job(tmp_path):
     for name in ("episode.npz", "summary.json", "trails.png"):
         assert (out / name).stat().st_size > 0
     assert "ran 150 steps" in run.stdout
+    video = ROOT / "renders" / "paper-exp1.mp4"
+    assert imageio_ffmpeg.count_frames_and_secs(str(video))[0] == 451
+    assert f"video {video.relative_to(ROOT)}: 451 frames, 1280x720" in run.stdout
