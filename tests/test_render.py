@@ -268,3 +268,21 @@ def test_cli_run_render_and_side_by_side(tmp_path, capsys):
 def test_bad_render_arguments_exit_2(args, message, capsys):
     assert main(args) == 2
     assert message in capsys.readouterr().err
+
+
+def test_backend_choice_keeps_the_users_and_otherwise_matches_the_egl_probe(monkeypatch):
+    from mjtrack import gl
+
+    users = {"MUJOCO_GL": "egl"}
+    assert gl.choose_backend(users) == "egl" and users == {"MUJOCO_GL": "egl"}
+    chosen: dict = {}
+    backend = gl.choose_backend(chosen)
+    assert backend == ("egl" if gl.egl_hardware_devices() else "osmesa")
+    assert chosen == {"MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
+
+    def no_library(name):
+        raise OSError(f"{name}: cannot open shared object file")
+
+    monkeypatch.setattr(gl.ctypes, "CDLL", no_library)
+    assert gl.egl_hardware_devices() == 0
+    assert gl.choose_backend({}) == "osmesa"
