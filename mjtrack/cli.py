@@ -219,6 +219,45 @@ def cmd_render(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    import time
+
+    from tqdm import tqdm
+
+    from mjtrack.experiments.reproduce import Reproduction
+
+    def bar(experiment, total):
+        return tqdm(total=total, unit="run", desc=experiment, disable=args.quiet)
+
+    started = time.perf_counter()
+    reproduction = Reproduction(args.out, seeds=args.seeds, workers=args.workers,
+                                dask=args.dask, steps=args.steps, deltas=args.deltas,
+                                video_size=parse_size(args.size), progress=bar)
+    summary = reproduction.run(args.experiments)
+    for experiment in ("exp1", "exp2"):
+        for arm, figures in summary.get(experiment, {}).items():
+            print(f"{experiment} {arm:10s}: {figures['seeds']} runs, failures "
+                  f"{_stat(figures['failures'])}, final Δ {_stat(figures['final_delta'])}, "
+                  f"mean Tr(P) {_stat(figures['mean_trace_P'])}, distance "
+                  f"{_stat(figures['mean_distance'])}, unobservable in "
+                  f"{figures['unobservable_runs']}")
+    if "tradeoff" in summary:
+        for mode, curve in summary["tradeoff"].items():
+            print(f"tradeoff {mode}: " + "  ".join(
+                f"Δ={d:g}: {q:.3g}/{s:.3g}" for d, q, s in
+                zip(curve["delta"], curve["tracking_quality"], curve["safety"], strict=True))
+                + "  (Tr(P)⁻¹ / Tr(O_Π))")
+    print(f"figures, video and summary.json in {args.out}/ "
+          f"({time.perf_counter() - started:.0f} s)")
+    return 0
+
+
+def _stat(stat: dict) -> str:
+    if stat["mean"] is None:
+        return "n/a"
+    return f"{stat['mean']:.3g} ± {stat['std']:.2g}"
+
+
 def add_video_options(p) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT, even (default 1280x720)")
@@ -273,6 +312,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_video_options(p)
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("reproduce", help="the paper's experiments as ensembles: figures, "
+                                         "video, summary.json")
+    p.add_argument("experiments", nargs="+", choices=["exp1", "exp2", "tradeoff", "all"])
+    p.add_argument("--seeds", type=int, help="runs per arm (default 10 for exp1 and exp2, "
+                                             "3 per Δ for tradeoff)")
+    p.add_argument("--out", default="renders/reproduce", help="default renders/reproduce")
+    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    p.add_argument("--dask", metavar="tcp://HOST:PORT",
+                   help="run on this Dask scheduler instead (pip install 'mjtrack[dask]')")
+    p.add_argument("--steps", type=int, help="shorten every run to this many steps")
+    p.add_argument("--deltas", type=float, nargs="+", metavar="Δ",
+                   help="the trade-off's fixed Δ values (default 0.05 … 3)")
+    p.add_argument("--size", default="1280x720", help="the exp1 video's WIDTHxHEIGHT")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("controllers", help="list the registered controllers")
     p.set_defaults(func=cmd_controllers)

@@ -41,6 +41,7 @@ def test_evaluate_by_hand():
     ev = problem.evaluate(x)
     assert ev.trace_P == pytest.approx([f], abs=1e-12)
     assert ev.trace_Oinv == pytest.approx(g, abs=1e-12)
+    assert problem.sog_trace(x) == pytest.approx(2.0 * pi, abs=1e-12)  # O = π(HᵀH + AᵀHᵀHA) = πI
     assert ev.sensing_margin == 0.0  # one sensor, and one is needed
     assert ev.delta1 == pytest.approx([f - 0.5], abs=1e-12)
     assert ev.delta2 == pytest.approx(g - 0.1, abs=1e-12)

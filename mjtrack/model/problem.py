@@ -18,7 +18,13 @@ import numpy as np
 
 from mjtrack import validation as v
 from mjtrack.errors import InputError
-from mjtrack.model.gramian import horizon_sum, observable, sog_trace_inverse, transition_powers
+from mjtrack.model.gramian import (
+    horizon_sum,
+    observable,
+    sog,
+    sog_trace_inverse,
+    transition_powers,
+)
 from mjtrack.model.margin import effective_margin, minimal_observable_count, sensing_margin
 from mjtrack.model.risk import risk_peak
 from mjtrack.model.sensors import SensorCatalogue, robot_gram
@@ -217,6 +223,12 @@ class StepProblem:
             return (np.inf, np.zeros_like(x)) if gradient else np.inf
         return sog_trace_inverse(x, self.target_mean, self.risk_c, self.risk_sigma,
                                  self.weighted_gram, gradient=gradient)
+
+    def sog_trace(self, x: np.ndarray) -> float:
+        """Tr(O_Π(x)) = Σ_j Tr(O_j(x)), the safety of a configuration in the paper's trade-off
+        figure: large when robots whose sensors work stay far from the targets."""
+        gramians = sog(x, self.target_mean, self.risk_c, self.risk_sigma, self.weighted_gram)
+        return float(np.trace(gramians, axis1=1, axis2=2).sum())
 
     def linearise(self, x: np.ndarray) -> Linearisation:
         f, grad_f = self.tracking_error(x, gradient=True)

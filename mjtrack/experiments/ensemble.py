@@ -1,0 +1,234 @@
+"""Ensembles: one scenario run over many seeds and arms, in parallel on a local process pool
+or on a Dask cluster, aggregated per step.
+
+Run k of every arm uses the same seed, derived from the ensemble seed and k alone, so arms
+are compared on the same draws and an ensemble is the same whatever the number of workers or
+the order in which runs finish."""
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as futures_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+
+import numpy as np
+
+from mjtrack import controllers
+from mjtrack.errors import InputError
+from mjtrack.experiments.metrics import SERIES, run_figures, run_series
+from mjtrack.scenario import Scenario
+from mjtrack.sim.episode import run_episode
+from mjtrack.sim.log import EpisodeLog
+
+ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps")
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One treatment: a name, the controller, and scenario options
+    (:meth:`Scenario.with_options`: ``risk_aware``, ``delta``, ``failure_scale``, ``steps``)."""
+
+    name: str
+    controller: str = "scp"
+    options: tuple = ()
+
+    @classmethod
+    def of(cls, name: str, controller: str = "scp", **options) -> "Arm":
+        unknown = sorted(set(options) - set(ARM_OPTIONS))
+        if unknown:
+            raise InputError(f"arms.{name}", f"unknown option(s) {unknown}; allowed: "
+                                             f"{list(ARM_OPTIONS)}")
+        return cls(name, controller, tuple(sorted(options.items())))
+
+
+@dataclass(frozen=True)
+class Task:
+    """Run ``index`` of ``arm``: what a worker needs, and nothing it must not share."""
+
+    scenario: Scenario
+    arm: Arm
+    index: int
+    seed: int
+    keep_log: bool
+
+
+@dataclass
+class Run:
+    """One finished run: its per-step series, per-run figures and, when asked, its log."""
+
+    arm: str
+    index: int
+    seed: int
+    series: dict
+    figures: dict
+    log: EpisodeLog | None = None
+
+
+@dataclass(frozen=True)
+class RunFailure:
+    arm: str
+    index: int
+    seed: int
+    error: str
+
+
+def run_seed(ensemble_seed: int, index: int) -> int:
+    """The seed of run ``index``: numpy's SeedSequence of (ensemble seed, index)."""
+    return int(np.random.SeedSequence([ensemble_seed, index]).generate_state(1)[0])
+
+
+def run_task(task: Task) -> Run:
+    """Run one episode (in a worker); the log travels back only when the task keeps it."""
+    sc = task.scenario.with_options(seed=task.seed, **dict(task.arm.options))
+    controller = controllers.create(task.arm.controller, sc.n_robots, sc.n_targets)
+    log = run_episode(sc, controller, task.arm.controller)
+    series = run_series(log)
+    return Run(task.arm.name, task.index, task.seed, series, run_figures(series),
+               log if task.keep_log else None)
+
+
+def stat(values) -> dict:
+    """Mean and (population) standard deviation; both None when there are no values."""
+    values = np.asarray([v for v in values if v is not None], dtype=float)
+    if values.size == 0:
+        return {"mean": None, "std": None}
+    return {"mean": float(values.mean()), "std": float(values.std())}
+
+
+@dataclass
+class Ensemble:
+    """The runs of every arm, by run index, and the runs that failed."""
+
+    scenario: str
+    ensemble_seed: int
+    arms: list[str]
+    runs: dict[str, list[Run]] = field(default_factory=dict)
+    failures: list[RunFailure] = field(default_factory=list)
+
+    def bands(self, arm: str) -> dict[str, dict[str, np.ndarray]]:
+        """Per step, over the arm's runs, of every series of :func:`run_series`: the mean,
+        the (population) standard deviation, and the lowest and highest run
+        ({"mean", "std", "min", "max"} each)."""
+        runs = self.runs[arm]
+        if not runs:
+            raise InputError(f"arms.{arm}", "no run of this arm finished")
+        out = {}
+        for name in SERIES:
+            stacked = np.stack([run.series[name] for run in runs])
+            out[name] = {"mean": stacked.mean(axis=0), "std": stacked.std(axis=0),
+                         "min": stacked.min(axis=0), "max": stacked.max(axis=0)}
+        return out
+
+    def summary(self, arm: str) -> dict:
+        """The arm's figures across runs: STAT = {"mean", "std"} of each per-run figure;
+        ``first_unobservable_step`` over the runs that became unobservable, counted in
+        ``unobservable_runs``."""
+        figures = [run.figures for run in self.runs[arm]]
+        first = [f["first_unobservable_step"] for f in figures]
+        out = {"seeds": len(figures),
+               "failed_runs": sum(f.arm == arm for f in self.failures)}
+        for name in ("failures", "final_delta", "mean_trace_P", "mean_distance",
+                     "tracking_quality", "safety"):
+            out[name] = stat(f[name] for f in figures)
+        out["unobservable_runs"] = sum(step is not None for step in first)
+        out["first_unobservable_step"] = stat(first)
+        return out
+
+
+class _LocalPool:
+    """A process pool (spawned workers: nothing inherited from the parent's threads)."""
+
+    def __init__(self, workers: int):
+        self.pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+
+    def submit(self, task):
+        return self.pool.submit(run_task, task)
+
+    as_completed = staticmethod(futures_completed)
+
+    def close(self):
+        self.pool.shutdown(cancel_futures=True)
+
+
+class _DaskCluster:
+    """Runs shipped as tasks to the Dask scheduler at ``address`` (``pip install
+    'mjtrack[dask]'``); workers need mjtrack installed."""
+
+    def __init__(self, address: str):
+        try:
+            import distributed
+        except ImportError:
+            raise InputError("--dask", "needs dask.distributed: pip install "
+                                       "'mjtrack[dask]'") from None
+        self.distributed = distributed
+        try:
+            self.client = distributed.Client(address, timeout="10s")
+        except (OSError, TimeoutError) as error:
+            raise InputError("--dask", f"cannot reach a Dask scheduler at {address!r} "
+                                       f"({error})") from None
+
+    def submit(self, task):
+        return self.client.submit(run_task, task, pure=False)
+
+    def as_completed(self, futures):
+        return self.distributed.as_completed(futures)
+
+    def close(self):
+        self.client.close()
+
+
+def run_ensemble(scenario: Scenario, arms: Sequence[Arm], seeds: int, *,
+                 ensemble_seed: int | None = None, workers: int | None = None,
+                 dask: str | None = None, keep_logs: int = 0,
+                 progress: Callable[[Run | RunFailure], None] | None = None) -> Ensemble:
+    """Run ``seeds`` runs of every arm. ``workers`` local processes (default: all cores; 1
+    runs in this process), or the Dask scheduler at ``dask``. The first ``keep_logs`` runs
+    of each arm bring their episode logs back. A run that raises is recorded in
+    ``failures`` with its error and the others go on. ``progress`` sees each finished run."""
+    if not (isinstance(seeds, int) and seeds >= 1):
+        raise InputError("seeds", f"must be a whole number >= 1, got {seeds!r}")
+    names = [arm.name for arm in arms]
+    if not names or len(set(names)) != len(names):
+        raise InputError("arms", f"give one or more arms with distinct names, got {names}")
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if not (isinstance(workers, int) and workers >= 1):
+        raise InputError("workers", f"must be a whole number >= 1, got {workers!r}")
+    ensemble_seed = scenario.seed if ensemble_seed is None else ensemble_seed
+    tasks = [Task(scenario, arm, k, run_seed(ensemble_seed, k), k < keep_logs)
+             for k in range(seeds) for arm in arms]
+    result = Ensemble(scenario.name, ensemble_seed, names, {name: [] for name in names})
+
+    def record(task, outcome):
+        if isinstance(outcome, Run):
+            result.runs[task.arm.name].append(outcome)
+        else:
+            outcome = RunFailure(task.arm.name, task.index, task.seed,
+                                 f"{type(outcome).__name__}: {outcome}")
+            result.failures.append(outcome)
+        if progress is not None:
+            progress(outcome)
+
+    if dask is None and workers == 1:
+        for task in tasks:
+            try:
+                outcome = run_task(task)
+            except Exception as error:  # noqa: BLE001 - one failed run must not lose the rest
+                outcome = error
+            record(task, outcome)
+    else:
+        executor = _DaskCluster(dask) if dask is not None else _LocalPool(workers)
+        try:
+            pending = {executor.submit(task): task for task in tasks}
+            for future in executor.as_completed(list(pending)):
+                try:
+                    outcome = future.result()
+                except Exception as error:  # noqa: BLE001 - reported, the others go on
+                    outcome = error
+                record(pending[future], outcome)
+        finally:
+            executor.close()
+    for runs in result.runs.values():
+        runs.sort(key=lambda run: run.index)
+    result.failures.sort(key=lambda failure: (failure.arm, failure.index))
+    return result

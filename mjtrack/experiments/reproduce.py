@@ -1,0 +1,167 @@
+"""``mjtrack reproduce``: the paper's two experiments and its trade-off study as ensembles,
+their figures, the exp1 side-by-side video, and ``summary.json``."""
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+import mjtrack
+from mjtrack import scenario as scenarios
+from mjtrack.errors import InputError
+from mjtrack.experiments import figures
+from mjtrack.experiments.ensemble import Arm, Ensemble, run_ensemble
+
+EXPERIMENTS = ("exp1", "exp2", "tradeoff")
+SCENARIOS = {"exp1": "paper-exp1", "exp2": "paper-exp2", "tradeoff": "paper-exp1"}
+DEFAULT_SEEDS = {"exp1": 10, "exp2": 10, "tradeoff": 3}
+TRADEOFF_DELTAS = (0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
+ARMS = (Arm.of("risk-aware"), Arm.of("no-risk", risk_aware=False))
+ARM_FIELDS = ("seeds", "failures", "final_delta", "mean_trace_P", "mean_distance",
+              "unobservable_runs", "first_unobservable_step")
+
+
+def tradeoff_arms(deltas, failure_scale: float) -> list[Arm]:
+    """One arm per fixed Δ, with failures off (s = 0) and on (the scenario's s)."""
+    return [Arm.of(f"delta={delta:g} failures_{mode}", delta=float(delta),
+                   failure_scale=0.0 if mode == "off" else failure_scale)
+            for mode in ("off", "on") for delta in deltas]
+
+
+def tradeoff_curves(ensemble: Ensemble, deltas) -> dict:
+    """CURVE per failure mode: per Δ, the mean over runs of each run's step-averaged
+    Tr(P)⁻¹ and Tr(O_Π), with their standard deviations and the sensors lost."""
+    curves = {}
+    for mode in ("off", "on"):
+        curve = {"delta": [float(d) for d in deltas], "tracking_quality": [], "safety": [],
+                 "tracking_quality_std": [], "safety_std": [], "failures": []}
+        for delta in deltas:
+            summary = ensemble.summary(f"delta={delta:g} failures_{mode}")
+            for key in ("tracking_quality", "safety"):
+                curve[key].append(summary[key]["mean"])
+                curve[f"{key}_std"].append(summary[key]["std"])
+            curve["failures"].append(summary["failures"]["mean"])
+        curves[f"failures_{mode}"] = curve
+    return curves
+
+
+def arm_summary(ensemble: Ensemble, arm: str) -> dict:
+    """ARM of summary.json: the documented fields first, then the extra ones."""
+    summary = ensemble.summary(arm)
+    ordered = {name: summary[name] for name in ARM_FIELDS}
+    return {**ordered, **{k: v for k, v in summary.items() if k not in ordered}}
+
+
+class Reproduction:
+    """Runs the chosen experiments into ``out``; ``steps`` shortens every run and
+    ``deltas`` replaces the trade-off's Δ values (both for quick checks)."""
+
+    def __init__(self, out, seeds: int | None = None, workers: int | None = None,
+                 dask: str | None = None, steps: int | None = None, deltas=None,
+                 video_size=(1280, 720), progress: Callable | None = None,
+                 say: Callable[[str], None] = print):
+        self.out = Path(out)
+        self.seeds = seeds
+        self.workers, self.dask, self.steps = workers, dask, steps
+        self.deltas = tuple(deltas) if deltas else TRADEOFF_DELTAS
+        if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
+            raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
+        self.video_size = video_size
+        self.progress = progress
+        self.say = say
+        self.timings: dict[str, float] = {}
+
+    def _scenario(self, experiment: str):
+        sc = scenarios.load(SCENARIOS[experiment])
+        return sc.with_options(steps=self.steps) if self.steps else sc
+
+    def _ensemble(self, experiment: str, arms, keep_logs: int = 0) -> Ensemble:
+        seeds = self.seeds or DEFAULT_SEEDS[experiment]
+        started = time.perf_counter()
+        callback = self.progress(experiment, seeds * len(arms)) if self.progress else None
+        try:
+            ensemble = run_ensemble(self._scenario(experiment), arms, seeds,
+                                    workers=self.workers, dask=self.dask,
+                                    keep_logs=keep_logs,
+                                    progress=(lambda _: callback.update(1)) if callback
+                                    else None)
+        finally:
+            if callback is not None:
+                callback.close()
+        self.timings[experiment] = time.perf_counter() - started
+        for failure in ensemble.failures:
+            self.say(f"{experiment}: run {failure.index} of {failure.arm} (seed "
+                     f"{failure.seed}) failed: {failure.error}")
+        return ensemble
+
+    def exp1(self) -> dict:
+        from mjtrack.render import EpisodeVideo
+
+        folder = self.out / "exp1"
+        folder.mkdir(parents=True, exist_ok=True)
+        ensemble = self._ensemble("exp1", ARMS, keep_logs=1)
+        logs = {arm: runs[0].log for arm, runs in ensemble.runs.items()
+                if runs and runs[0].index == 0}
+        figures.ensemble_bands(ensemble, folder / "ensemble.png")
+        if len(logs) == len(ARMS):
+            for arm, log in logs.items():
+                log.save(folder / f"{arm}-run0")
+            figures.trails_side_by_side(logs, folder / "trails.png")
+            figures.trace_per_target(logs, folder / "trace_P.png")
+            figures.comparison(logs, folder / "comparison.png")
+            figures.distances(logs, folder / "distance.png")
+            video = EpisodeVideo(list(logs.values()), size=self.video_size,
+                                 labels=list(logs))
+            started = time.perf_counter()
+            video.write(folder / "side_by_side.mp4")
+            self.timings["exp1 video"] = time.perf_counter() - started
+        else:
+            self.say("exp1: run 0 failed in an arm; its trails, video and comparison "
+                     "figures are not drawn")
+        return {arm.name: arm_summary(ensemble, arm.name) for arm in ARMS}
+
+    def exp2(self) -> dict:
+        folder = self.out / "exp2"
+        folder.mkdir(parents=True, exist_ok=True)
+        ensemble = self._ensemble("exp2", ARMS)
+        figures.ensemble_bands(ensemble, folder / "ensemble.png")
+        return {arm.name: arm_summary(ensemble, arm.name) for arm in ARMS}
+
+    def tradeoff(self) -> dict:
+        folder = self.out / "tradeoff"
+        folder.mkdir(parents=True, exist_ok=True)
+        scale = scenarios.load(SCENARIOS["tradeoff"]).failure_scale
+        ensemble = self._ensemble("tradeoff", tradeoff_arms(self.deltas, scale))
+        curves = tradeoff_curves(ensemble, self.deltas)
+        figures.tradeoff(curves, folder / "tradeoff.png")
+        return curves
+
+    def run(self, which) -> dict:
+        """Run ``which`` (names from EXPERIMENTS, or "all"); write and return summary.json."""
+        chosen = list(EXPERIMENTS) if "all" in which else list(dict.fromkeys(which))
+        unknown = sorted(set(chosen) - set(EXPERIMENTS))
+        if unknown:
+            raise InputError("experiment", f"unknown {unknown}; choose from "
+                                           f"{[*EXPERIMENTS, 'all']}")
+        self.out.mkdir(parents=True, exist_ok=True)
+        started = time.perf_counter()
+        summary = {name: getattr(self, name)() for name in chosen}
+        summary["meta"] = {
+            "experiments": chosen,
+            "seeds": {name: self.seeds or DEFAULT_SEEDS[name] for name in chosen},
+            "steps": self.steps, "tradeoff_deltas": list(self.deltas),
+            "workers": self.workers, "dask": self.dask,
+            "wall_s": time.perf_counter() - started,
+            "timings_s": self.timings,
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, "
+                       f"Python {platform.python_version()}",
+            "mjtrack": mjtrack.__version__,
+            "finished": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        return summary

@@ -1,0 +1,209 @@
+"""Ensembles and the reproduction: aggregation by hand, determinism across workers and on
+Dask, failed runs, and every figure and summary field of a reduced ``reproduce all``."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from mjtrack.controllers import Controller, HoldController
+
+from mjtrack import scenario as scenarios
+from mjtrack.errors import InputError
+from mjtrack.experiments import Arm, run_ensemble, run_seed
+from mjtrack.experiments.reproduce import ARM_FIELDS, Reproduction
+
+STEPS = 5
+ARMS = (Arm.of("calm"), Arm.of("harsh", failure_scale=1e6))
+
+
+def tiny():
+    return scenarios.load("paper-exp1").with_options(steps=STEPS)
+
+
+@pytest.fixture(scope="module")
+def in_process():
+    return run_ensemble(tiny(), ARMS, 3, workers=1, keep_logs=3)
+
+
+def by_hand(logs):
+    """Per-run figures and per-step means written out with loops."""
+    runs = []
+    for log in logs:
+        team = [sum(np.trace(log.covariance[t, j]) for j in range(2)) for t in range(STEPS)]
+        distance = [[min(math.dist(log.robots[t, i], log.targets[t, j]) for j in range(2))
+                     for i in range(2)] for t in range(STEPS + 1)]
+        lost = [sum(1 for step in log.failures[:, 0] if step < t) for t in range(STEPS + 1)]
+        unobservable = [t for t in range(STEPS + 1) if log.delta[t] <= 0]
+        runs.append({"team": team, "distance": distance, "lost": lost,
+                     "failures": len(log.failures), "final_delta": log.delta[-1],
+                     "mean_trace_P": sum(team) / STEPS,
+                     "mean_distance": sum(map(sum, distance)) / (2 * (STEPS + 1)),
+                     "first": unobservable[0] if unobservable else None})
+    return runs
+
+
+def population_std(values):
+    mean = sum(values) / len(values)
+    return math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+
+
+def test_aggregates_match_a_hand_computation(in_process):
+    for arm in ("calm", "harsh"):
+        logs = [run.log for run in in_process.runs[arm]]
+        hand = by_hand(logs)
+        bands = in_process.bands(arm)
+        for t in range(STEPS):
+            values = [run["team"][t] for run in hand]
+            assert bands["team_trace_P"]["mean"][t] == pytest.approx(np.mean(values), rel=1e-12)
+            assert bands["team_trace_P"]["std"][t] == pytest.approx(population_std(values),
+                                                                    rel=1e-9, abs=1e-12)
+        for t in range(STEPS + 1):
+            lost = [run["lost"][t] for run in hand]
+            assert bands["failures"]["mean"][t] == pytest.approx(np.mean(lost))
+            for i in range(2):
+                values = [run["distance"][t][i] for run in hand]
+                assert bands["distance"]["mean"][t, i] == pytest.approx(np.mean(values))
+        summary = in_process.summary(arm)
+        assert summary["seeds"] == 3
+        for name in ("failures", "final_delta", "mean_trace_P", "mean_distance"):
+            values = [run[name] for run in hand]
+            assert summary[name]["mean"] == pytest.approx(np.mean(values), rel=1e-12)
+            assert summary[name]["std"] == pytest.approx(population_std(values), abs=1e-12)
+        firsts = [run["first"] for run in hand if run["first"] is not None]
+        assert summary["unobservable_runs"] == len(firsts)
+        if firsts:
+            assert summary["first_unobservable_step"]["mean"] == pytest.approx(np.mean(firsts))
+        else:
+            assert summary["first_unobservable_step"] == {"mean": None, "std": None}
+    assert in_process.summary("harsh")["unobservable_runs"] == 3
+    assert in_process.summary("calm")["unobservable_runs"] == 0
+
+
+def test_runs_share_seeds_across_arms_and_depend_only_on_the_index(in_process):
+    for k in range(3):
+        seeds = {in_process.runs[arm][k].seed for arm in ("calm", "harsh")}
+        assert seeds == {run_seed(tiny().seed, k)}
+        assert in_process.runs["calm"][k].log.seed == run_seed(tiny().seed, k)
+    assert len({run_seed(0, k) for k in range(100)}) == 100
+
+
+def assert_same(a, b):
+    for arm in a.arms:
+        assert a.summary(arm) == b.summary(arm)
+        for name, band in a.bands(arm).items():
+            assert np.array_equal(band["mean"], b.bands(arm)[name]["mean"]), name
+            assert np.array_equal(band["std"], b.bands(arm)[name]["std"]), name
+
+
+def test_two_workers_give_the_same_ensemble_as_one(in_process):
+    pooled = run_ensemble(tiny(), ARMS, 3, workers=2)
+    assert not pooled.failures
+    assert_same(in_process, pooled)
+
+
+def test_a_dask_local_cluster_gives_the_same_ensemble(in_process):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        on_dask = run_ensemble(tiny(), ARMS, 3, dask=cluster.scheduler_address)
+    assert not on_dask.failures
+    assert_same(in_process, on_dask)
+
+
+class Flaky(HoldController):
+    """Holds position; its second construction in a process raises."""
+
+    builds = 0
+
+    def __init__(self, n, m):
+        super().__init__(n, m)
+        Flaky.builds += 1
+        if Flaky.builds == 2:
+            raise RuntimeError("flaky controller")
+
+
+class Exploding(Controller):
+    def __init__(self, n, m):
+        raise RuntimeError("exploding controller")
+
+    def solve(self, problem):
+        raise AssertionError("never built")
+
+
+def test_one_failed_run_is_reported_and_the_rest_complete():
+    Flaky.builds = 0
+    seen = []
+    ensemble = run_ensemble(tiny(), [Arm.of("flaky", controller="test_experiments:Flaky")],
+                            3, workers=1, progress=seen.append)
+    assert [run.index for run in ensemble.runs["flaky"]] == [0, 2]
+    [failure] = ensemble.failures
+    assert (failure.arm, failure.index) == ("flaky", 1)
+    assert "flaky controller" in failure.error
+    assert ensemble.summary("flaky")["seeds"] == 2
+    assert ensemble.summary("flaky")["failed_runs"] == 1
+    assert len(seen) == 3
+
+
+def test_failed_runs_in_the_pool_do_not_lose_the_others():
+    arms = [Arm.of("good", controller="hold"),
+            Arm.of("bad", controller="test_experiments:Exploding")]
+    ensemble = run_ensemble(tiny(), arms, 2, workers=2)
+    assert len(ensemble.runs["good"]) == 2 and ensemble.runs["bad"] == []
+    assert [f.index for f in ensemble.failures] == [0, 1]
+    assert all("exploding controller" in f.error for f in ensemble.failures)
+    with pytest.raises(InputError, match="no run of this arm finished"):
+        ensemble.bands("bad")
+
+
+@pytest.mark.parametrize("call, field", [
+    (lambda: run_ensemble(tiny(), ARMS, 0), "seeds"),
+    (lambda: run_ensemble(tiny(), [Arm.of("a"), Arm.of("a")], 1), "arms"),
+    (lambda: run_ensemble(tiny(), ARMS, 1, workers=0), "workers"),
+    (lambda: Arm.of("a", speed=2), "arms.a"),
+    (lambda: Reproduction("x", deltas=[0.5, -1]), "deltas"),
+])
+def test_bad_ensemble_input_names_the_field(call, field):
+    with pytest.raises(InputError) as error:
+        call()
+    assert error.value.field == field
+
+
+def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
+    summary = Reproduction(tmp_path, seeds=2, steps=4, deltas=(0.1, 1.0), workers=1,
+                           video_size=(320, 240), say=lambda _: None).run(["all"])
+    for name in ("exp1/trails.png", "exp1/trace_P.png", "exp1/comparison.png",
+                 "exp1/distance.png", "exp1/ensemble.png", "exp2/ensemble.png",
+                 "tradeoff/tradeoff.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    assert (tmp_path / "exp1" / "side_by_side.mp4").stat().st_size > 0
+    assert (tmp_path / "exp1" / "risk-aware-run0" / "episode.npz").exists()
+    written = json.loads((tmp_path / "summary.json").read_text())
+    assert written == json.loads(json.dumps(summary))
+    for experiment in ("exp1", "exp2"):
+        assert set(written[experiment]) == {"risk-aware", "no-risk"}
+        for arm in written[experiment].values():
+            assert set(ARM_FIELDS) <= set(arm)
+            assert arm["seeds"] == 2 and isinstance(arm["unobservable_runs"], int)
+            for name in ("failures", "final_delta", "mean_trace_P", "mean_distance",
+                         "first_unobservable_step"):
+                assert set(arm[name]) == {"mean", "std"}
+            assert isinstance(arm["mean_trace_P"]["mean"], float)
+    assert set(written["tradeoff"]) == {"failures_off", "failures_on"}
+    for curve in written["tradeoff"].values():
+        assert curve["delta"] == [0.1, 1.0]
+        assert len(curve["tracking_quality"]) == len(curve["safety"]) == 2
+        assert all(q > 0 for q in curve["tracking_quality"])
+    assert written["tradeoff"]["failures_off"]["failures"] == [0.0, 0.0]
+
+
+def test_cli_reproduce_prints_the_headline_figures(tmp_path, capsys):
+    from mjtrack.cli import main
+
+    assert main(["reproduce", "exp2", "--seeds", "2", "--steps", "3", "--workers", "1",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    arm = summary["exp2"]["no-risk"]
+    assert f"exp2 no-risk   : 2 runs, failures {arm['failures']['mean']:.3g}" in out
+    assert set(summary) == {"exp2", "meta"}
