@@ -35,11 +35,17 @@ def by_hand(logs):
                      for i in range(2)] for t in range(STEPS + 1)]
         lost = [sum(1 for step in log.failures[:, 0] if step < t) for t in range(STEPS + 1)]
         unobservable = [t for t in range(STEPS + 1) if log.delta[t] <= 0]
+        per_robot = [sum(distance[t][i] for t in range(STEPS + 1)) / (STEPS + 1)
+                     for i in range(2)]
         runs.append({"team": team, "distance": distance, "lost": lost,
                      "failures": len(log.failures), "final_delta": log.delta[-1],
                      "mean_trace_P": sum(team) / STEPS,
                      "mean_distance": sum(map(sum, distance)) / (2 * (STEPS + 1)),
-                     "first": unobservable[0] if unobservable else None})
+                     "closest_robot_distance": min(per_robot),
+                     "farthest_robot_distance": max(per_robot),
+                     "first": unobservable[0] if unobservable else None,
+                     "first_failure": min(log.failures[:, 0]) + 1 if len(log.failures)
+                     else None})
     return runs
 
 
@@ -66,10 +72,14 @@ def test_aggregates_match_a_hand_computation(in_process):
                 assert bands["distance"]["mean"][t, i] == pytest.approx(np.mean(values))
         summary = in_process.summary(arm)
         assert summary["seeds"] == 3
-        for name in ("failures", "final_delta", "mean_trace_P", "mean_distance"):
+        for name in ("failures", "final_delta", "mean_trace_P", "mean_distance",
+                     "closest_robot_distance", "farthest_robot_distance"):
             values = [run[name] for run in hand]
             assert summary[name]["mean"] == pytest.approx(np.mean(values), rel=1e-12)
             assert summary[name]["std"] == pytest.approx(population_std(values), abs=1e-12)
+        failed = [run["first_failure"] for run in hand if run["first_failure"] is not None]
+        assert summary["first_failure_step"]["mean"] == (pytest.approx(np.mean(failed))
+                                                         if failed else None)
         firsts = [run["first"] for run in hand if run["first"] is not None]
         assert summary["unobservable_runs"] == len(firsts)
         if firsts:

@@ -121,18 +121,21 @@ class Ensemble:
         return out
 
     def summary(self, arm: str) -> dict:
-        """The arm's figures across runs: STAT = {"mean", "std"} of each per-run figure;
-        ``first_unobservable_step`` over the runs that became unobservable, counted in
-        ``unobservable_runs``."""
+        """The arm's figures across runs: STAT = {"mean", "std"} of each per-run figure of
+        :func:`run_figures`; ``first_unobservable_step`` over the runs that became
+        unobservable, counted in ``unobservable_runs``, and ``first_failure_step`` over the
+        runs that lost a sensor."""
         figures = [run.figures for run in self.runs[arm]]
         first = [f["first_unobservable_step"] for f in figures]
         out = {"seeds": len(figures),
                "failed_runs": sum(f.arm == arm for f in self.failures)}
         for name in ("failures", "final_delta", "mean_trace_P", "mean_distance",
-                     "tracking_quality", "safety"):
+                     "closest_robot_distance", "farthest_robot_distance", "tracking_quality",
+                     "safety"):
             out[name] = stat(f[name] for f in figures)
         out["unobservable_runs"] = sum(step is not None for step in first)
         out["first_unobservable_step"] = stat(first)
+        out["first_failure_step"] = stat(f["first_failure_step"] for f in figures)
         return out
 
 

@@ -41,16 +41,23 @@ def run_series(log: EpisodeLog) -> dict[str, np.ndarray]:
 def run_figures(series: dict[str, np.ndarray]) -> dict:
     """The per-run figures a summary aggregates: ``failures`` sensors lost over the run,
     ``final_delta``, ``mean_trace_P`` the team Tr(P) averaged over steps, ``mean_distance``
-    the robot-to-nearest-target distance averaged over robots and steps,
-    ``first_unobservable_step`` the first t with Δ ≤ 0 (None when the team never was), and
-    the trade-off's ``tracking_quality`` and ``safety`` averaged over steps."""
+    the robot-to-nearest-target distance averaged over robots and steps, and of the robots
+    the ``closest_robot_distance`` and ``farthest_robot_distance`` (each robot's distance
+    averaged over steps, the least and the largest), ``first_unobservable_step`` the first t
+    with Δ ≤ 0 and ``first_failure_step`` the first t with a sensor lost (None when never),
+    and the trade-off's ``tracking_quality`` and ``safety`` averaged over steps."""
     unobservable = np.flatnonzero(series["delta"] <= 0)
+    failed = np.flatnonzero(series["failures"] > 0)
+    per_robot = series["distance"].mean(axis=0)
     return {
         "failures": float(series["failures"][-1]),
         "final_delta": float(series["delta"][-1]),
         "mean_trace_P": float(series["team_trace_P"].mean()),
         "mean_distance": float(series["distance"].mean()),
+        "closest_robot_distance": float(per_robot.min()),
+        "farthest_robot_distance": float(per_robot.max()),
         "first_unobservable_step": int(unobservable[0]) if unobservable.size else None,
+        "first_failure_step": int(failed[0]) if failed.size else None,
         "tracking_quality": float(series["tracking_quality"].mean()),
         "safety": float(series["safety"].mean()),
     }
