@@ -41,6 +41,7 @@ bench: setup
 	$(PYTHON) benchmarks/controllers.py
 	$(PYTHON) benchmarks/simulation.py paper-exp2
 	$(PYTHON) benchmarks/render.py paper-exp1
+	$(PYTHON) benchmarks/ensemble.py paper-exp2
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -18,6 +18,7 @@ ESTIMATE_SPREAD = (0.1, 0.35, 0.95, 0.25)
 FAILURE = (1.0, 0.55, 0.0, 1.0)
 ESTIMATE_HALF_SIZE = 0.18
 MIN_SPREAD = 0.12
+MAX_SPREAD = 3.0
 TRAIL_RADIUS = 0.06
 FLASH_RADIUS = 0.6
 MARK_ARM = 0.28
@@ -78,9 +79,12 @@ def add_trail(scene, points: np.ndarray, rgb, height: float) -> None:
 
 def add_estimate(scene, mean: np.ndarray, cov: np.ndarray) -> None:
     """The filter's estimate of a target: a translucent blue square at the mean over its
-    one-sigma covariance ellipse."""
+    one-sigma covariance ellipse, whose semi-axes are kept within [MIN_SPREAD, MAX_SPREAD]
+    metres so that it stays visible and a diverged filter does not cover the scene (the
+    panel gives Tr(P_j) in numbers)."""
     axes, rotation = ellipse_axes(cov, 1.0)
-    add_geom(scene, mujoco.mjtGeom.mjGEOM_ELLIPSOID, (*np.maximum(axes, MIN_SPREAD), FLAT),
+    add_geom(scene, mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+             (*np.clip(axes, MIN_SPREAD, MAX_SPREAD), FLAT),
              (*mean, 0.03), ESTIMATE_SPREAD, rotation)
     add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, (ESTIMATE_HALF_SIZE, ESTIMATE_HALF_SIZE, 0.04),
              (*mean, 0.16), ESTIMATE)
