@@ -1,7 +1,11 @@
 <!-- The arena: floor, lights and a top-down camera. Robots and targets are attached at run
      time (mjtrack.sim.world), one copy per team member and target, with name prefixes. -->
 <mujoco model="mjtrack scene">
-  <option timestep="0.002" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <!-- Bodies never touch and nothing is constrained: contact detection and the constraint
+       solver are switched off so that a step is only the actuated slide dynamics. -->
+  <option timestep="0.002" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag contact="disable" constraint="disable"/>
+  </option>
   <visual>
     <global offwidth="1920" offheight="1080"/>
     <quality shadowsize="2048" numslices="16" numstacks="8"/>

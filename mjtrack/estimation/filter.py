@@ -8,7 +8,7 @@ import numpy as np
 from filterpy.kalman import predict as kf_predict
 from filterpy.kalman import update as kf_update
 
-from mjtrack.model.sensors import SensorCatalogue, measurement_information, measurement_matrix
+from mjtrack.model.sensors import SensorCatalogue
 
 
 class TeamKalmanFilter:
@@ -43,18 +43,18 @@ class TeamKalmanFilter:
 
     def measurement_model(self, gamma: np.ndarray, robots: np.ndarray, j: int):
         """Stacked H and block-diagonal R of every working sensor for target j, R evaluated at
-        the robots' positions and the current estimate ê_j (the team does not know e_j)."""
-        rows, variances = [], []
-        for i in range(gamma.shape[0]):
-            if not gamma[i].any():
-                continue
-            distance = float(np.linalg.norm(robots[i] - self.mean[j]))
-            rows.append(measurement_matrix(gamma[i], self.sensors))
-            variances.append(1.0 / np.diag(measurement_information(gamma[i], self.sensors,
-                                                                   distance)))
-        if not rows:
+        the robots' positions and the current estimate ê_j (the team does not know e_j).
+
+        Rows are the working (robot i, type l) pairs in row-major order of Γ: robots in
+        order, each robot's types in γ_i order (MODEL.md §2), R_ijl = 1 / (w_l·exp(−λ_l·r_ij)).
+        """
+        robot_index, type_index = np.nonzero(gamma)
+        if robot_index.size == 0:
             return None, None
-        return np.vstack(rows), np.diag(np.concatenate(variances))
+        distances = np.linalg.norm(robots[robot_index] - self.mean[j], axis=1)
+        information = self.sensors.w[type_index] * np.exp(-self.sensors.lam[type_index]
+                                                          * distances)
+        return self.sensors.h[type_index], np.diag(1.0 / information)
 
     def update(self, gamma: np.ndarray, robots: np.ndarray, measurements) -> bool:
         """Fuse ``measurements[j]`` (stacked y_ij, ordered as :meth:`measurement_model`).

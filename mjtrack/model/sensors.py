@@ -27,24 +27,6 @@ class SensorCatalogue:
         return np.einsum("la,lb->lab", self.h, self.h)
 
 
-def working_types(gamma_row: np.ndarray) -> np.ndarray:
-    """γ_i: the ordered indices l with Γ_il = 1."""
-    return np.flatnonzero(gamma_row)
-
-
-def measurement_matrix(gamma_row: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
-    """H_ij = [h_l for l in γ_i] (|γ_i|×p), the same for every target j."""
-    return sensors.h[working_types(gamma_row)]
-
-
-def measurement_information(
-    gamma_row: np.ndarray, sensors: SensorCatalogue, distance: float
-) -> np.ndarray:
-    """R_ij⁻¹ = diag(w_l · exp(−λ_l · ‖x_i − e_j‖)) over l ∈ γ_i (MODEL.md §2)."""
-    types = working_types(gamma_row)
-    return np.diag(sensors.w[types] * np.exp(-sensors.lam[types] * distance))
-
-
 def information_weights(
     gamma: np.ndarray, sensors: SensorCatalogue, distances: np.ndarray
 ) -> np.ndarray:

@@ -1,6 +1,7 @@
 """One episode's video frames, replayed from its log: each frame restores the logged physics
 state of its step, then puts the bodies where the logged motion had them at the frame's time
-(linear between the velocity-command updates, 10 ms apart), and decorates the scene."""
+(linear between the velocity-command updates, every 20 ms with the bundled
+scenarios), and decorates the scene."""
 
 import mujoco
 import numpy as np

@@ -29,7 +29,7 @@ class World:
     A body's planar position is its two slide joints' qpos; a command is the target velocity
     of its two velocity actuators."""
 
-    COMMAND_EVERY = 5
+    COMMAND_EVERY = 10
 
     def __init__(self, n_robots: int, n_targets: int, timestep: float):
         self.model = compose(n_robots, n_targets, timestep)
