@@ -147,17 +147,22 @@ class Scenario:
 
     def with_options(self, *, risk_aware=None, seed=None, steps=None, delta=None,
                      failure_scale=None) -> "Scenario":
-        """A copy with run options overridden (the CLI's ``--no-risk``, ``--seed``, ...)."""
+        """A copy with run options overridden (the CLI's ``--no-risk``, ``--seed``, ...),
+        validated as the scenario file's entries are."""
         program = self.program
         if risk_aware is not None:
-            program = replace(program, risk_aware=risk_aware)
+            program = replace(program, risk_aware=v.boolean(risk_aware, "risk_aware"))
         if delta is not None:
-            program = replace(program, delta=float(delta))
-        return replace(
+            program = replace(program, delta=v.number(delta, "delta", positive=True))
+        scenario = replace(
             self, program=program,
-            seed=self.seed if seed is None else int(seed),
-            steps=self.steps if steps is None else int(steps),
-            failure_scale=self.failure_scale if failure_scale is None else float(failure_scale))
+            seed=self.seed if seed is None else v.integer(seed, "seed", minimum=0),
+            steps=self.steps if steps is None else v.integer(steps, "steps", minimum=1),
+            failure_scale=(self.failure_scale if failure_scale is None
+                           else v.number(failure_scale, "failure_scale", nonnegative=True)))
+        if scenario.steps != self.steps:
+            _check_geometry(scenario)
+        return scenario
 
 
 # --- loading ---------------------------------------------------------------------------
@@ -364,4 +369,5 @@ def _check_geometry(scenario: Scenario) -> None:
         lo, hi = path_extent(target, scenario.steps)
         if np.any(lo < low) or np.any(hi > high):
             raise InputError(f"targets[{j}].path",
-                             f"leaves the arena {scenario.arena} within {scenario.steps} steps")
+                             f"leaves the arena {np.asarray(scenario.arena).tolist()} within "
+                             f"{scenario.steps} steps")

@@ -172,6 +172,8 @@ def test_failed_runs_in_the_pool_do_not_lose_the_others():
     (lambda: run_ensemble(tiny(), ARMS, 1, workers=0), "workers"),
     (lambda: Arm.of("a", speed=2), "arms.a"),
     (lambda: Reproduction("x", deltas=[0.5, -1]), "deltas"),
+    (lambda: Reproduction("x", seeds=0), "seeds"),
+    (lambda: Reproduction("x", steps=0), "steps"),
 ])
 def test_bad_ensemble_input_names_the_field(call, field):
     with pytest.raises(InputError) as error:

@@ -91,6 +91,17 @@ def test_options_override_without_mutating(exp1):
     assert exp1.program.risk_aware and exp1.seed == 0
 
 
+@pytest.mark.parametrize("options, field", [
+    ({"steps": 0}, "steps"), ({"steps": 2.5}, "steps"), ({"seed": -1}, "seed"),
+    ({"delta": 0.0}, "delta"), ({"failure_scale": -1.0}, "failure_scale"),
+    ({"risk_aware": "yes"}, "risk_aware"), ({"steps": 100000}, "targets[0].path"),
+])
+def test_bad_options_name_the_field(exp1, options, field):
+    with pytest.raises(InputError) as caught:
+        exp1.with_options(**options)
+    assert caught.value.field == field
+
+
 def test_waypoint_and_random_walk_paths():
     target = scenarios.Target(
         start=(0.0, 0.0),

@@ -65,6 +65,9 @@ class Reproduction:
                  dask: str | None = None, steps: int | None = None, deltas=None,
                  video_size=(1280, 720), progress: Callable | None = None,
                  say: Callable[[str], None] = print):
+        for name, value in (("seeds", seeds), ("steps", steps)):
+            if value is not None and not (isinstance(value, int) and value >= 1):
+                raise InputError(name, f"must be a whole number >= 1, got {value!r}")
         self.out = Path(out)
         self.seeds = seeds
         self.workers, self.dask, self.steps = workers, dask, steps
@@ -78,10 +81,10 @@ class Reproduction:
 
     def _scenario(self, experiment: str):
         sc = scenarios.load(SCENARIOS[experiment])
-        return sc.with_options(steps=self.steps) if self.steps else sc
+        return sc if self.steps is None else sc.with_options(steps=self.steps)
 
     def _ensemble(self, experiment: str, arms, keep_logs: int = 0) -> Ensemble:
-        seeds = self.seeds or DEFAULT_SEEDS[experiment]
+        seeds = DEFAULT_SEEDS[experiment] if self.seeds is None else self.seeds
         started = time.perf_counter()
         callback = self.progress(experiment, seeds * len(arms)) if self.progress else None
         try:
@@ -153,7 +156,8 @@ class Reproduction:
         summary = {name: getattr(self, name)() for name in chosen}
         summary["meta"] = {
             "experiments": chosen,
-            "seeds": {name: self.seeds or DEFAULT_SEEDS[name] for name in chosen},
+            "seeds": {name: DEFAULT_SEEDS[name] if self.seeds is None else self.seeds
+                      for name in chosen},
             "steps": self.steps, "tradeoff_deltas": list(self.deltas),
             "workers": self.workers, "dask": self.dask,
             "wall_s": time.perf_counter() - started,
