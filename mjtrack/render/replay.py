@@ -26,7 +26,8 @@ def default_label(log: EpisodeLog) -> str:
 
 
 class Replay:
-    """The frames of ``log`` at ``fps`` and ``speed``, with ``trail`` steps of trail."""
+    """The frames of ``log`` (at least one step) at ``fps`` and ``speed``, with ``trail``
+    steps of trail. The estimate and Tr(P_j) shown at the final state are the last step's."""
 
     def __init__(self, log: EpisodeLog, fps: float, speed: float, trail: int, label: str = ""):
         self.log = log
@@ -71,10 +72,9 @@ class Replay:
                              (*(self.robots[k, i] + 0.3), 0.3), (0, 0, 0, 1), label=f"r{i + 1}")
         for j in range(self.targets.shape[1]):
             overlay.add_trail(scene, log.targets[first:t + 1, j], overlay.TARGET_TRAIL, 0.05)
-        if log.steps:
-            shown = min(t, log.steps - 1)
-            for j in range(self.targets.shape[1]):
-                overlay.add_estimate(scene, log.estimate[shown, j], log.covariance[shown, j])
+        shown = min(t, log.steps - 1)
+        for j in range(self.targets.shape[1]):
+            overlay.add_estimate(scene, log.estimate[shown, j], log.covariance[shown, j])
         for (step, robot, _, _), when in zip(log.failures, self.failure_times, strict=True):
             if when <= now + 1e-9:
                 overlay.add_failure_mark(scene, log.robots[step + 1, robot])
@@ -88,10 +88,8 @@ class Replay:
         lines = [self.label,
                  f"step {t}/{log.steps}   t = {self.times[k]:.1f} s   Δ = {delta:.3f}"
                  + ("  (unobservable)" if delta <= 0 else "")]
-        if log.steps:
-            shown = min(t, log.steps - 1)
-            lines.append("   ".join(f"Tr(P{j + 1}) = {value:.3g}"
-                                    for j, value in enumerate(self.trace[shown])))
+        lines.append("   ".join(f"Tr(P{j + 1}) = {value:.3g}"
+                                for j, value in enumerate(self.trace[min(t, log.steps - 1)])))
         working = log.gamma[t].sum(axis=1)
         deployed = log.gamma[0].sum(axis=1)
         lost = int(np.sum(self.failure_times <= self.times[k] + 1e-9))

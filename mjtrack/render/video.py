@@ -17,6 +17,7 @@ from mjtrack.render.replay import Replay
 from mjtrack.sim.log import EpisodeLog
 
 MIN_SIDE = 16
+SEPARATOR = (60, 60, 60)  # the rule between side-by-side panes
 
 
 @contextmanager
@@ -108,7 +109,7 @@ class EpisodeVideo:
                          for p, (replay, renderer, camera)
                          in enumerate(zip(self.replays, renderers, cameras, strict=True))]
                 for pane in panes[1:]:
-                    pane[:, :2] = 60
+                    pane[:, :2] = SEPARATOR
                 writer.append_data(np.concatenate(panes, axis=1))
                 if progress is not None:
                     progress(k + 1)
