@@ -260,6 +260,16 @@ def test_cli_run_render_and_side_by_side(tmp_path, capsys):
     assert "aware-vs-plain.mp4: 6 frames" in capsys.readouterr().out
 
 
+def test_log_from_before_motion_was_recorded_is_refused_in_one_line(log, tmp_path, capsys):
+    folder = log.save(tmp_path / "old")
+    with np.load(folder / "episode.npz") as arrays:
+        kept = {name: arrays[name] for name in arrays.files if not name.startswith("motion")}
+    np.savez_compressed(folder / "episode.npz", **kept)
+    assert main(["render", str(folder), "--quiet"]) == 2
+    assert "older mjtrack" in capsys.readouterr().err
+    assert not (tmp_path / "old.mp4").exists()
+
+
 @pytest.mark.parametrize("args, message", [
     (["render", "NOWHERE"], "holds no episode log"),
     (["render", "A", "--side-by-side"], "needs two LOG_DIRs"),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjtrack.errors import InputError
 from mjtrack.model.problem import StepProblem
 
 ARRAYS = ("robots", "targets", "planned", "estimate", "covariance", "predicted_mean",
@@ -113,4 +114,8 @@ class EpisodeLog:
         folder = Path(folder)
         meta = json.loads((folder / "meta.json").read_text())
         with np.load(folder / "episode.npz", allow_pickle=False) as arrays:
+            missing = [name for name in ARRAYS if name not in arrays.files]
+            if missing:
+                raise InputError(str(folder), f"episode.npz lacks {missing}: it was written by "
+                                              "an older mjtrack; run the episode again")
             return cls(**meta, **{name: arrays[name] for name in ARRAYS})
