@@ -226,8 +226,9 @@ def cmd_reproduce(args) -> int:
 
     from mjtrack.experiments.reproduce import Reproduction
 
-    def bar(experiment, total):
-        return tqdm(total=total, unit="run", desc=experiment, disable=args.quiet)
+    def bar(part, total):
+        return tqdm(total=total, unit="frame" if part.endswith("video") else "run",
+                    desc=part, disable=args.quiet)
 
     started = time.perf_counter()
     reproduction = Reproduction(args.out, seeds=args.seeds, workers=args.workers,

@@ -182,8 +182,25 @@ def test_bad_ensemble_input_names_the_field(call, field):
 
 
 def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
+    bars = {}
+
+    class Bar:
+        def __init__(self, part, total):
+            self.total, self.done, self.closed = total, 0, False
+            bars[part] = self
+
+        def update(self, n):
+            self.done += n
+
+        def close(self):
+            self.closed = True
+
     summary = Reproduction(tmp_path, seeds=2, steps=4, deltas=(0.1, 1.0), workers=1,
-                           video_size=(320, 240), say=lambda _: None).run(["all"])
+                           video_size=(320, 240), progress=Bar,
+                           say=lambda _: None).run(["all"])
+    assert set(bars) == {"exp1", "exp1 video", "exp2", "tradeoff"}
+    assert all(bar.done == bar.total and bar.closed for bar in bars.values())
+    assert bars["tradeoff"].total == 2 * 2 * 2 and bars["exp1 video"].total == 13
     for name in ("exp1/trails.png", "exp1/trace_P.png", "exp1/comparison.png",
                  "exp1/distance.png", "exp1/ensemble.png", "exp2/ensemble.png",
                  "tradeoff/tradeoff.png"):

@@ -59,7 +59,9 @@ def arm_summary(ensemble: Ensemble, arm: str) -> dict:
 
 class Reproduction:
     """Runs the chosen experiments into ``out``; ``steps`` shortens every run and
-    ``deltas`` replaces the trade-off's Δ values (both for quick checks)."""
+    ``deltas`` replaces the trade-off's Δ values (both for quick checks). ``progress(name,
+    total)``, when given, returns a bar (``update(1)``, ``close()``) for each ensemble's runs
+    and for the video's frames."""
 
     def __init__(self, out, seeds: int | None = None, workers: int | None = None,
                  dask: str | None = None, steps: int | None = None, deltas=None,
@@ -121,7 +123,13 @@ class Reproduction:
             video = EpisodeVideo(list(logs.values()), size=self.video_size,
                                  labels=list(logs))
             started = time.perf_counter()
-            video.write(folder / "side_by_side.mp4")
+            bar = self.progress("exp1 video", video.n_frames) if self.progress else None
+            try:
+                video.write(folder / "side_by_side.mp4",
+                            progress=(lambda _: bar.update(1)) if bar else None)
+            finally:
+                if bar is not None:
+                    bar.close()
             self.timings["exp1 video"] = time.perf_counter() - started
         else:
             self.say("exp1: run 0 failed in an arm; its trails, video and comparison "
