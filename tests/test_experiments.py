@@ -121,6 +121,16 @@ def test_a_dask_local_cluster_gives_the_same_ensemble(in_process):
     assert_same(in_process, on_dask)
 
 
+def test_an_unreachable_dask_scheduler_is_one_clear_error(monkeypatch):
+    pytest.importorskip("distributed")
+    from mjtrack.experiments import ensemble
+
+    monkeypatch.setattr(ensemble, "DASK_CONNECT_TIMEOUT", "1s")
+    with pytest.raises(InputError) as error:
+        run_ensemble(tiny(), ARMS, 1, dask="tcp://127.0.0.1:9")
+    assert error.value.field == "--dask" and "cannot reach" in error.value.problem
+
+
 class Flaky(HoldController):
     """Holds position; its second construction in a process raises."""
 

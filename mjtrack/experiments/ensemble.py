@@ -22,6 +22,7 @@ from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
 
 ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps")
+DASK_CONNECT_TIMEOUT = "10s"
 
 
 @dataclass(frozen=True)
@@ -166,7 +167,7 @@ class _DaskCluster:
                                        "'mjtrack[dask]'") from None
         self.distributed = distributed
         try:
-            self.client = distributed.Client(address, timeout="10s")
+            self.client = distributed.Client(address, timeout=DASK_CONNECT_TIMEOUT)
         except (OSError, TimeoutError) as error:
             raise InputError("--dask", f"cannot reach a Dask scheduler at {address!r} "
                                        f"({error})") from None
