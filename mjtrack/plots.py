@@ -46,9 +46,24 @@ def trails(log: EpisodeLog, ax) -> None:
     ax.legend(loc="upper left", fontsize=7)
 
 
-def _failure_lines(log, ax) -> None:
+def failure_lines(log: EpisodeLog, ax, colour: str = "orange",
+                  label: str | None = "sensor failure") -> None:
+    """A dotted vertical line at each step where a sensor was lost (labelled once)."""
     for k, step in enumerate(np.unique(log.failures[:, 0]) if len(log.failures) else []):
-        ax.axvline(step, color="orange", lw=0.8, ls=":", label="failure" if k == 0 else None)
+        ax.axvline(step, color=colour, lw=0.8, ls=":", label=label if k == 0 else None)
+
+
+def trace_per_target(log: EpisodeLog, ax) -> None:
+    """Tr(P_j) of the filter per target over time (log scale), ρ1_j dashed, failures
+    dotted."""
+    trace = log.filter_trace()
+    for j in range(trace.shape[1]):
+        ax.semilogy(np.arange(log.steps), trace[:, j], color=f"C{j}", label=f"Tr(P_{j + 1})")
+    for j, rho in enumerate(log.problem_template["params"]["rho1"]):
+        ax.axhline(rho, color=f"C{j}", ls="--", lw=0.8, label=f"ρ1_{j + 1}")
+    failure_lines(log, ax)
+    ax.set_ylabel("tracking error Tr(P_j)")
+    ax.legend(fontsize=7)
 
 
 def save_figures(log: EpisodeLog, folder) -> list[Path]:
@@ -61,41 +76,33 @@ def save_figures(log: EpisodeLog, folder) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 6))
     trails(log, ax)
     ax.set_title(title, fontsize=9)
-    written.append(_save(fig, folder / "trails.png"))
+    written.append(save_png(fig, folder / "trails.png"))
 
-    steps = np.arange(log.steps)
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    trace = log.filter_trace()
-    for j in range(trace.shape[1]):
-        ax.semilogy(steps, trace[:, j], label=f"Tr(P_{j + 1})")
-    for j, rho in enumerate(log.problem_template["params"]["rho1"]):
-        ax.axhline(rho, color=f"C{j}", ls="--", lw=0.8, label=f"ρ1_{j + 1}")
-    _failure_lines(log, ax)
+    trace_per_target(log, ax)
     ax.set_xlabel("step")
-    ax.set_ylabel("tracking error Tr(P_j)")
-    ax.legend(fontsize=7)
     ax.set_title(title, fontsize=9)
-    written.append(_save(fig, folder / "trace_P.png"))
+    written.append(save_png(fig, folder / "trace_P.png"))
 
     fig, ax = plt.subplots(figsize=(7, 3))
     ax.step(np.arange(len(log.delta)), log.delta, where="post")
     ax.axhline(0, color="k", lw=0.6)
-    _failure_lines(log, ax)
+    failure_lines(log, ax)
     ax.set_xlabel("step")
     ax.set_ylabel("sensing margin Δ")
     ax.set_title(title, fontsize=9)
-    written.append(_save(fig, folder / "delta.png"))
+    written.append(save_png(fig, folder / "delta.png"))
 
     fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(steps, 1e3 * log.solve_time, ".", ms=3)
+    ax.plot(np.arange(log.steps), 1e3 * log.solve_time, ".", ms=3)
     ax.set_xlabel("step")
     ax.set_ylabel("controller solve time [ms]")
     ax.set_title(title, fontsize=9)
-    written.append(_save(fig, folder / "solve_time.png"))
+    written.append(save_png(fig, folder / "solve_time.png"))
     return written
 
 
-def _save(fig, path: Path) -> Path:
+def save_png(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -10,28 +10,14 @@ import numpy as np  # noqa: E402
 
 from mjtrack.experiments.ensemble import Ensemble  # noqa: E402
 from mjtrack.experiments.metrics import nearest_target_distance  # noqa: E402
-from mjtrack.plots import trails  # noqa: E402
+from mjtrack.plots import failure_lines, save_png, trace_per_target, trails  # noqa: E402
 from mjtrack.sim.log import EpisodeLog  # noqa: E402
 
 ARM_COLOURS = {"risk-aware": "tab:blue", "no-risk": "tab:red"}
-DPI = 120
 
 
 def _colour(arm: str, k: int) -> str:
     return ARM_COLOURS.get(arm, f"C{k}")
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
-
-
-def _failure_marks(ax, log: EpisodeLog, colour: str, label: str | None) -> None:
-    for k, step in enumerate(np.unique(log.failures[:, 0]) if len(log.failures) else []):
-        ax.axvline(step, color=colour, lw=0.8, ls=":", alpha=0.8,
-                   label=label if k == 0 else None)
 
 
 def trails_side_by_side(logs: dict[str, EpisodeLog], path: Path) -> Path:
@@ -40,25 +26,18 @@ def trails_side_by_side(logs: dict[str, EpisodeLog], path: Path) -> Path:
     for ax, (arm, log) in zip(axes[0], logs.items(), strict=True):
         trails(log, ax)
         ax.set_title(f"{arm} · {log.scenario} · seed {log.seed}", fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
-def trace_per_target(logs: dict[str, EpisodeLog], path: Path) -> Path:
+def traces_per_arm(logs: dict[str, EpisodeLog], path: Path) -> Path:
     """Tr(P_j) of each target over time, one panel per arm, failures marked."""
     fig, axes = plt.subplots(len(logs), 1, figsize=(7, 3 * len(logs)), sharex=True,
                              squeeze=False)
     for ax, (arm, log) in zip(axes[:, 0], logs.items(), strict=True):
-        trace = log.filter_trace()
-        for j in range(trace.shape[1]):
-            ax.semilogy(trace[:, j], color=f"C{j}", label=f"Tr(P_{j + 1})")
-        for j, rho in enumerate(log.problem_template["params"]["rho1"]):
-            ax.axhline(rho, color=f"C{j}", ls="--", lw=0.7)
-        _failure_marks(ax, log, "orange", "sensor failure")
-        ax.set_ylabel("tracking error")
-        ax.set_title(f"{arm} (dashed: ρ1_j)", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left")
+        trace_per_target(log, ax)
+        ax.set_title(arm, fontsize=9)
     axes[-1, 0].set_xlabel("step")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def comparison(logs: dict[str, EpisodeLog], path: Path) -> Path:
@@ -71,14 +50,14 @@ def comparison(logs: dict[str, EpisodeLog], path: Path) -> Path:
         bottom.step(np.arange(len(log.delta)), log.delta, where="post", color=colour,
                     label=arm)
         for ax in (top, bottom):
-            _failure_marks(ax, log, colour, f"{arm} failure" if ax is top else None)
+            failure_lines(log, ax, colour, f"{arm} failure" if ax is top else None)
     top.set_ylabel("total tracking error Tr(P)")
     bottom.set_ylabel("sensing margin Δ")
     bottom.axhline(0, color="k", lw=0.6)
     bottom.set_xlabel("step")
     top.legend(fontsize=7)
     bottom.legend(fontsize=7)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def distances(logs: dict[str, EpisodeLog], path: Path) -> Path:
@@ -95,7 +74,7 @@ def distances(logs: dict[str, EpisodeLog], path: Path) -> Path:
         ax.set_xlabel("step")
         ax.legend(fontsize=7)
     axes[0, 0].set_ylabel("distance to nearest target")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def _band(ax, band: dict, colour, label, log_scale=False):
@@ -131,7 +110,7 @@ def ensemble_bands(ensemble: Ensemble, path: Path) -> Path:
                       "band stops at the lowest run)", fontsize=9)
     for ax in axes:
         ax.legend(fontsize=7, loc="best")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def tradeoff(curves: dict[str, dict], path: Path) -> Path:
@@ -152,4 +131,4 @@ def tradeoff(curves: dict[str, dict], path: Path) -> Path:
         ax.set_xscale("log")
         ax.set_xlabel("sensing margin Δ (fixed)")
         ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_png(fig, path)

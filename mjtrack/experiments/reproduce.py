@@ -117,7 +117,7 @@ class Reproduction:
             for arm, log in logs.items():
                 log.save(folder / f"{arm}-run0")
             figures.trails_side_by_side(logs, folder / "trails.png")
-            figures.trace_per_target(logs, folder / "trace_P.png")
+            figures.traces_per_arm(logs, folder / "trace_P.png")
             figures.comparison(logs, folder / "comparison.png")
             figures.distances(logs, folder / "distance.png")
             video = EpisodeVideo(list(logs.values()), size=self.video_size,
