@@ -83,7 +83,8 @@ def test_spacing_violation_two_robots():
 
 
 def test_round_trip_is_identical(tmp_path, exp1_step_dict):
-    for data in (one_robot_one_sensor(), exp1_step_dict):
+    with_start = {**exp1_step_dict, "x_start": [[-2.9, -3.9], [2.95, -3.8]]}
+    for data in (one_robot_one_sensor(), exp1_step_dict, with_start):
         problem = StepProblem.from_dict(data)
         problem.save(tmp_path / "step.json")
         again = StepProblem.load(tmp_path / "step.json")
@@ -120,6 +121,7 @@ BAD = [
     ("infinity", _set(["params", "rho2"], float("inf")), "params.rho2"),
     ("wrong format", _set(["format"], "mjtrack-step/9"), "format"),
     ("string for a number", _set(["delta"], "1.0"), "delta"),
+    ("x_start wrong shape", _set(["x_start"], [[0.0, 4.0], [1.0, 1.0]]), "x_start"),
     ("rho1 wrong length", _set(["params", "rho1"], [0.5, 0.5]), "params.rho1"),
 ]
 

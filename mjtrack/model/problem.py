@@ -135,7 +135,9 @@ class StepProblem:
     """MODEL.md §8 for one step: the team now, the predicted targets, the program's constants.
 
     ``target_mean``, ``target_cov`` are the PREDICTED ê_j⁻, P_j⁻ of the step being planned;
-    ``delta`` fixes Δ by hand when not None; ``risk_aware`` False is the no-risk ablation.
+    ``delta`` fixes Δ by hand when not None; ``risk_aware`` False is the no-risk ablation;
+    ``x_start`` (N×p, optional) is where a controller may start its iterations (a warm start
+    written into the problem, so that the answer depends on the problem alone).
     """
 
     sensors: SensorCatalogue
@@ -150,6 +152,7 @@ class StepProblem:
     params: ProgramParameters
     delta: float | None = None
     risk_aware: bool = True
+    x_start: np.ndarray | None = None
     _pairs: tuple = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -158,6 +161,8 @@ class StepProblem:
             "risk_c", "risk_sigma",
         ):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        if self.x_start is not None:
+            object.__setattr__(self, "x_start", _frozen(self.x_start))
         object.__setattr__(self, "_pairs", np.triu_indices(self.n_robots, 1))
 
     @property
@@ -285,12 +290,12 @@ class StepProblem:
     def _fields(self) -> dict:
         return {name: getattr(self, name) for name in (
             "sensors", "gamma", "gamma_deploy", "robots", "target_mean", "target_cov",
-            "transition", "risk_c", "risk_sigma", "params", "delta", "risk_aware")}
+            "transition", "risk_c", "risk_sigma", "params", "delta", "risk_aware", "x_start")}
 
     # --- the mjtrack-step/1 file -------------------------------------------------------
 
     TOP_KEYS = ("format", "sensors", "gamma", "robots", "targets", "risk", "params")
-    OPTIONAL_KEYS = ("gamma_deploy", "delta", "risk_aware")
+    OPTIONAL_KEYS = ("gamma_deploy", "delta", "risk_aware", "x_start")
 
     @classmethod
     def from_dict(cls, data) -> "StepProblem":
@@ -346,15 +351,18 @@ class StepProblem:
         if delta is not None:
             delta = v.number(delta, "delta")
         risk_aware = v.boolean(data.get("risk_aware", True), "risk_aware")
+        x_start = (v.array(data["x_start"], "x_start", (n, DIM))
+                   if data.get("x_start") is not None else None)
 
         check_deployment(gamma, gamma_deploy, sensors, transition, params.horizon,
                          "gamma", "gamma_deploy")
         return cls(sensors=sensors, gamma=gamma, gamma_deploy=gamma_deploy, robots=robots,
                    target_mean=mean, target_cov=cov, transition=transition, risk_c=c,
-                   risk_sigma=sigma, params=params, delta=delta, risk_aware=risk_aware)
+                   risk_sigma=sigma, params=params, delta=delta, risk_aware=risk_aware,
+                   x_start=x_start)
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "format": STEP_FORMAT,
             "sensors": {"h": self.sensors.h.tolist(), "w": self.sensors.w.tolist(),
                         "lam": self.sensors.lam.tolist()},
@@ -368,6 +376,9 @@ class StepProblem:
             "delta": self.delta,
             "risk_aware": self.risk_aware,
         }
+        if self.x_start is not None:
+            out["x_start"] = self.x_start.tolist()
+        return out
 
     @classmethod
     def load(cls, path) -> "StepProblem":
