@@ -54,10 +54,9 @@ def cmd_check(args) -> int:
                 print(_describe(StepProblem.load(name), f"{name}: a valid mjtrack-step/1 file"))
             else:
                 sc = scenarios.load(name)
-                problem = sc.step_problem(sc.robot_starts(), sc.gamma_deploy(),
-                                          sc.target_starts(),
-                                          np.tile(sc.initial_cov * np.eye(2),
-                                                  (sc.n_targets, 1, 1)))
+                problem = sc.team_model().problem(
+                    sc.robot_starts(), sc.gamma_deploy(), sc.target_starts(),
+                    np.tile(sc.initial_cov * np.eye(2), (sc.n_targets, 1, 1)))
                 print(_describe(problem, f"{name}: a valid scenario '{sc.name}', "
                                          f"{sc.steps} steps, seed {sc.seed}"))
         except InputError as error:

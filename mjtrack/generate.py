@@ -8,7 +8,7 @@ import numpy as np
 
 from mjtrack.model.gramian import transition_powers
 from mjtrack.model.margin import minimal_observable_count
-from mjtrack.model.problem import ProgramParameters, StepProblem
+from mjtrack.model.problem import ProgramParameters, StepProblem, TeamModel
 from mjtrack.model.sensors import SensorCatalogue
 
 PAPER_TYPES = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
@@ -78,10 +78,10 @@ def random_problem(
     params = ProgramParameters(
         d_m=base["d_m"], d_n=base["d_n"], rho1=(base["rho1"],) * n_targets, rho2=base["rho2"],
         w1=base["w1"], w2=base["w2"], horizon=horizon, delta_floor=0.01)
-    return StepProblem(sensors=sensors, gamma=gamma, gamma_deploy=gamma_deploy, robots=robots,
-                       target_mean=target_mean, target_cov=target_cov, transition=transition,
-                       risk_c=risk_c, risk_sigma=risk_sigma, params=params, delta=delta,
-                       risk_aware=risk_aware)
+    team = TeamModel(sensors=sensors, gamma_deploy=gamma_deploy, transition=transition,
+                     risk_c=risk_c, risk_sigma=risk_sigma, params=params, delta=delta,
+                     risk_aware=risk_aware)
+    return team.problem(robots, gamma, target_mean, target_cov)
 
 
 def _spaced_points(rng, count, spacing, width) -> np.ndarray:

@@ -5,7 +5,7 @@ A scenario is named (``paper-exp1``: a bundled file) or given by path. See READM
 format; every error names the field it is about.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -17,7 +17,7 @@ from mjtrack.errors import InputError
 from mjtrack.model.problem import (
     DIM,
     ProgramParameters,
-    StepProblem,
+    TeamModel,
     check_deployment,
     check_risk_peak,
 )
@@ -134,16 +134,21 @@ class Scenario:
     def target_starts(self) -> np.ndarray:
         return np.array([t.start for t in self.targets], dtype=float)
 
-    def step_problem(self, robots, gamma, target_mean, target_cov) -> StepProblem:
-        """The program of one step, from the team's state and the predicted estimates."""
-        return StepProblem(
-            sensors=self.catalogue(), gamma=gamma, gamma_deploy=self.gamma_deploy(),
-            robots=robots, target_mean=target_mean, target_cov=target_cov,
+    def as_record(self) -> dict:
+        """The whole configuration as plain JSON values (an episode log's header keeps it)."""
+        return _plain(asdict(self))
+
+    def team_model(self) -> TeamModel:
+        """The team's fixed arrays, built once per episode; each step's program is
+        ``team_model().problem(x0, Γ, ê⁻, P⁻)``."""
+        return TeamModel(
+            sensors=self.catalogue(), gamma_deploy=self.gamma_deploy(),
             transition=np.array([t.transition for t in self.targets]),
             risk_c=np.array([t.risk_c for t in self.targets]),
             risk_sigma=np.array([t.risk_sigma for t in self.targets]),
             params=self.program.parameters, delta=self.program.delta,
-            risk_aware=self.program.risk_aware)
+            risk_aware=self.program.risk_aware,
+            process_noise=np.array([t.filter_q for t in self.targets]))
 
     def with_options(self, *, risk_aware=None, seed=None, steps=None, delta=None,
                      failure_scale=None) -> "Scenario":
@@ -163,6 +168,16 @@ class Scenario:
         if scenario.steps != self.steps:
             _check_geometry(scenario)
         return scenario
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [_plain(item) for item in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 # --- loading ---------------------------------------------------------------------------

@@ -10,7 +10,7 @@ Gramian blocks, the prior information) is computed once, on first use.
 """
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -131,39 +131,105 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class StepProblem:
-    """MODEL.md §8 for one step: the team now, the predicted targets, the program's constants.
+class TeamModel:
+    """What stays fixed over an episode, built once: the sensor catalogue h_l, w_l, λ_l, the
+    deployed sensors Γ⁰, the targets' transitions A_j, their risk fields (c_j, Σ_j), the
+    program's constants and the Δ rule (``delta`` fixes Δ by hand when not None, else it is
+    computed from Γ by MODEL.md §7), and which program it is (``risk_aware`` False: the no-risk
+    ablation). ``process_noise`` is the filter's Q_j (M×p×p) where the team tracks targets
+    itself; a team read from a step file has none (its P⁻ is already predicted).
 
-    ``target_mean``, ``target_cov`` are the PREDICTED ê_j⁻, P_j⁻ of the step being planned;
-    ``delta`` fixes Δ by hand when not None; ``risk_aware`` False is the no-risk ablation;
-    ``x_start`` (N×p, optional) is where a controller may start its iterations (a warm start
-    written into the problem, so that the answer depends on the problem alone).
+    A :class:`StepProblem` is this plus the values of one step, the way cvxpy keeps a problem's
+    structure apart from its parameters.
     """
 
     sensors: SensorCatalogue
-    gamma: np.ndarray
     gamma_deploy: np.ndarray
-    robots: np.ndarray
-    target_mean: np.ndarray
-    target_cov: np.ndarray
     transition: np.ndarray
     risk_c: np.ndarray
     risk_sigma: np.ndarray
     params: ProgramParameters
     delta: float | None = None
     risk_aware: bool = True
-    x_start: np.ndarray | None = None
-    _pairs: tuple = field(init=False, repr=False)
+    process_noise: np.ndarray | None = None
 
     def __post_init__(self):
-        for name in (
-            "gamma", "gamma_deploy", "robots", "target_mean", "target_cov", "transition",
-            "risk_c", "risk_sigma",
-        ):
+        for name in ("gamma_deploy", "transition", "risk_c", "risk_sigma", "process_noise"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+    @property
+    def n_robots(self) -> int:
+        return self.gamma_deploy.shape[0]
+
+    @property
+    def n_targets(self) -> int:
+        return self.transition.shape[0]
+
+    @cached_property
+    def transition_powers(self) -> np.ndarray:
+        """A_j^k for k = 0..T−1 (M×T×p×p)."""
+        return _frozen(transition_powers(self.transition, self.params.horizon))
+
+    @cached_property
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index arrays (i, k), i < k, of every robot pair."""
+        return np.triu_indices(self.n_robots, 1)
+
+    def sensing_margin(self, gamma: np.ndarray) -> float:
+        """Δ of the working sensors Γ: fixed by ``delta``, else MODEL.md §7 against Γ⁰."""
+        if self.delta is not None:
+            return float(self.delta)
+        return sensing_margin(gamma, self.gamma_deploy, self.sensors.outer,
+                              self.transition_powers)
+
+    def problem(self, robots, gamma, target_mean, target_cov, *, margin: float | None = None,
+                x_start=None) -> "StepProblem":
+        """The program of one step: positions x0, working sensors Γ, predicted ê⁻ and P⁻;
+        ``margin`` is Δ when the caller already computed it by :meth:`sensing_margin`."""
+        return StepProblem(team=self, gamma=gamma, robots=robots, target_mean=target_mean,
+                           target_cov=target_cov, margin=margin, x_start=x_start)
+
+
+@dataclass(frozen=True, eq=False)
+class StepProblem:
+    """MODEL.md §8 for one step: a :class:`TeamModel` and the values of this step.
+
+    ``robots`` is x0, ``gamma`` the working sensors Γ, ``target_mean``, ``target_cov`` the
+    PREDICTED ê_j⁻, P_j⁻ of the step being planned; ``margin`` is Δ when already known (else
+    computed from Γ by the team's rule); ``x_start`` (N×p, optional) is where a controller may
+    start its iterations (a warm start written into the problem, so that the answer depends
+    on the problem alone). The team's fields read through: ``problem.params``,
+    ``problem.sensors``, ``problem.risk_c`` …
+    """
+
+    team: TeamModel
+    gamma: np.ndarray
+    robots: np.ndarray
+    target_mean: np.ndarray
+    target_cov: np.ndarray
+    margin: float | None = None
+    x_start: np.ndarray | None = None
+
+    def __post_init__(self):
+        for name in ("gamma", "robots", "target_mean", "target_cov"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         if self.x_start is not None:
             object.__setattr__(self, "x_start", _frozen(self.x_start))
-        object.__setattr__(self, "_pairs", np.triu_indices(self.n_robots, 1))
+
+    def with_start(self, x_start) -> "StepProblem":
+        """The same problem with the warm start ``x_start`` (None: none)."""
+        return replace(self, x_start=x_start)
+
+    sensors = property(lambda self: self.team.sensors, doc="The sensor catalogue.")
+    gamma_deploy = property(lambda self: self.team.gamma_deploy, doc="Γ⁰ (N×U).")
+    transition = property(lambda self: self.team.transition, doc="A_j (M×p×p).")
+    risk_c = property(lambda self: self.team.risk_c, doc="c_j (M).")
+    risk_sigma = property(lambda self: self.team.risk_sigma, doc="Σ_j (M×p×p).")
+    params = property(lambda self: self.team.params, doc="The program's constants.")
+    delta = property(lambda self: self.team.delta, doc="Δ fixed by hand, or None.")
+    risk_aware = property(lambda self: self.team.risk_aware,
+                          doc="False: the no-risk ablation.")
 
     @property
     def n_robots(self) -> int:
@@ -176,16 +242,16 @@ class StepProblem:
     @property
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """Index arrays (i, k), i < k, of every robot pair."""
-        return self._pairs
+        return self.team.pairs
 
     @cached_property
     def prior_information(self) -> np.ndarray:
         """(P_j⁻)⁻¹ (M×p×p)."""
         return np.linalg.inv(self.target_cov)
 
-    @cached_property
+    @property
     def transition_powers(self) -> np.ndarray:
-        return transition_powers(self.transition, self.params.horizon)
+        return self.team.transition_powers
 
     @cached_property
     def weighted_gram(self) -> np.ndarray:
@@ -201,11 +267,10 @@ class StepProblem:
 
     @cached_property
     def sensing_margin(self) -> float:
-        """Δ: fixed by ``delta``, else computed from Γ (MODEL.md §7)."""
-        if self.delta is not None:
-            return float(self.delta)
-        return sensing_margin(self.gamma, self.gamma_deploy, self.sensors.outer,
-                              self.transition_powers)
+        """Δ: as given, else by the team's rule (fixed, or MODEL.md §7 from Γ)."""
+        if self.margin is not None:
+            return float(self.margin)
+        return self.team.sensing_margin(self.gamma)
 
     @cached_property
     def delta_eff(self) -> float:
@@ -246,7 +311,7 @@ class StepProblem:
 
     def spacing_deficit(self, x: np.ndarray) -> np.ndarray:
         """d_n − ‖x_i − x_k‖ per pair i < k (positive where spacing is broken)."""
-        i, k = self._pairs
+        i, k = self.pairs
         return self.params.d_n - np.linalg.norm(x[i] - x[k], axis=1)
 
     def spacing_violation(self, x: np.ndarray) -> float:
@@ -282,15 +347,6 @@ class StepProblem:
             sensing_margin=self.sensing_margin,
             max_violation=self.max_violation(x),
         )
-
-    def with_robots(self, robots: np.ndarray) -> "StepProblem":
-        """The same problem planned from other current positions x0."""
-        return StepProblem(**{**self._fields(), "robots": robots})
-
-    def _fields(self) -> dict:
-        return {name: getattr(self, name) for name in (
-            "sensors", "gamma", "gamma_deploy", "robots", "target_mean", "target_cov",
-            "transition", "risk_c", "risk_sigma", "params", "delta", "risk_aware", "x_start")}
 
     # --- the mjtrack-step/1 file -------------------------------------------------------
 
@@ -356,9 +412,10 @@ class StepProblem:
 
         check_deployment(gamma, gamma_deploy, sensors, transition, params.horizon,
                          "gamma", "gamma_deploy")
-        return cls(sensors=sensors, gamma=gamma, gamma_deploy=gamma_deploy, robots=robots,
-                   target_mean=mean, target_cov=cov, transition=transition, risk_c=c,
-                   risk_sigma=sigma, params=params, delta=delta, risk_aware=risk_aware,
+        team = TeamModel(sensors=sensors, gamma_deploy=gamma_deploy, transition=transition,
+                         risk_c=c, risk_sigma=sigma, params=params, delta=delta,
+                         risk_aware=risk_aware)
+        return cls(team=team, gamma=gamma, robots=robots, target_mean=mean, target_cov=cov,
                    x_start=x_start)
 
     def to_dict(self) -> dict:

@@ -1,0 +1,94 @@
+"""The figures of one run, from its log: per-step series, per-run figures (what an ensemble
+aggregates) and the run's summary (``summary.json``)."""
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from mjtrack.sim.log import EpisodeLog
+
+FIGURES = ("failures", "final_delta", "mean_trace_P", "mean_distance", "closest_robot_distance",
+           "farthest_robot_distance", "first_unobservable_step", "first_failure_step",
+           "tracking_quality", "safety")
+SERIES = ("trace_P", "team_trace_P", "delta", "failures", "distance", "tracking_quality",
+          "safety")
+
+
+def nearest_target_distance(robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """min_j ‖x_i − e_j‖ per step and robot, from true positions (…×N×2, …×M×2) → …×N."""
+    gaps = robots[..., :, None, :] - targets[..., None, :, :]
+    return np.linalg.norm(gaps, axis=-1).min(axis=-1)
+
+
+def configuration_quality(log: "EpisodeLog") -> tuple[np.ndarray, np.ndarray]:
+    """Per step, of the configuration x the controller generated: the team tracking quality
+    Tr(P(x))⁻¹ = 1 / Σ_j f_j(x) and the safety Tr(O_Π(x)), each at that step's program (its
+    Γ, predicted targets and Δ), as in the paper's trade-off figure."""
+    quality = 1.0 / log.trace_P.sum(axis=1)
+    safety = np.array([log.step_problem(t).sog_trace(log.planned[t]) for t in range(log.steps)])
+    return quality, safety
+
+
+def run_series(log: "EpisodeLog") -> dict[str, np.ndarray]:
+    """Per-step series of one run. Per step t = 0..K−1: ``trace_P`` Tr(P_j) of the filter's
+    posterior (K×M), ``team_trace_P`` their sum, ``tracking_quality`` and ``safety`` of the
+    generated configuration. Per state t = 0..K: ``delta`` Δ, ``failures`` sensors lost so
+    far, ``distance`` each robot's distance to its nearest true target (×N)."""
+    trace = log.filter_trace()
+    lost = np.zeros(log.steps + 1)
+    for step in log.failures[:, 0]:
+        lost[step + 1:] += 1
+    quality, safety = configuration_quality(log)
+    return {"trace_P": trace, "team_trace_P": trace.sum(axis=1), "delta": log.delta.copy(),
+            "failures": lost, "distance": nearest_target_distance(log.robots, log.targets),
+            "tracking_quality": quality, "safety": safety}
+
+
+def run_figures(series: dict[str, np.ndarray]) -> dict:
+    """The per-run figures a summary aggregates: ``failures`` sensors lost over the run,
+    ``final_delta``, ``mean_trace_P`` the team Tr(P) averaged over steps, ``mean_distance``
+    the robot-to-nearest-target distance averaged over robots and steps, and of the robots
+    the ``closest_robot_distance`` and ``farthest_robot_distance`` (each robot's distance
+    averaged over steps, the least and the largest), ``first_unobservable_step`` the first t
+    with Δ ≤ 0 and ``first_failure_step`` the first t with a sensor lost (None when never),
+    and the trade-off's ``tracking_quality`` and ``safety`` averaged over steps."""
+    unobservable = np.flatnonzero(series["delta"] <= 0)
+    failed = np.flatnonzero(series["failures"] > 0)
+    per_robot = series["distance"].mean(axis=0)
+    return {
+        "failures": int(series["failures"][-1]),
+        "final_delta": float(series["delta"][-1]),
+        "mean_trace_P": float(series["team_trace_P"].mean()),
+        "mean_distance": float(series["distance"].mean()),
+        "closest_robot_distance": float(per_robot.min()),
+        "farthest_robot_distance": float(per_robot.max()),
+        "first_unobservable_step": int(unobservable[0]) if unobservable.size else None,
+        "first_failure_step": int(failed[0]) if failed.size else None,
+        "tracking_quality": float(series["tracking_quality"].mean()),
+        "safety": float(series["safety"].mean()),
+    }
+
+
+def episode_summary(log: "EpisodeLog") -> dict:
+    """``summary.json`` of one run: who ran what, :func:`run_figures` (None where a run of
+    no step has none), the controller's statuses, its median solve time and the mean time
+    of each part of a step."""
+    figures = (run_figures(run_series(log)) if log.steps
+               else {**dict.fromkeys(FIGURES), "failures": 0})
+    solved = log.solve_time[np.isfinite(log.solve_time)]
+
+    def mean(values):
+        return float(values.mean()) if log.steps else None
+
+    return {
+        "scenario": log.scenario, "controller": log.controller, "seed": log.seed,
+        "risk_aware": log.risk_aware, "steps": log.steps, "interrupted": log.interrupted,
+        **figures,
+        "final_delta": float(log.delta[-1]),
+        "statuses": {str(s): int(c) for s, c in zip(*np.unique(log.status, return_counts=True),
+                                               strict=True)},
+        "solve_time_median_s": float(np.median(solved)) if solved.size else None,
+        "step_time_s": {"physics": mean(log.physics_time), "filter": mean(log.filter_time),
+                        "controller": mean(log.controller_time)},
+    }
