@@ -102,6 +102,12 @@ class Controller(abc.ABC):
     def reset(self) -> None:  # noqa: B027 - an optional hook, empty by design
         """Forget anything carried between steps (warm starts); called at an episode's start."""
 
+    def warm_start(self, problem: StepProblem) -> np.ndarray | None:
+        """Where this controller would start on ``problem`` from what it remembers of earlier
+        steps (None: nowhere in particular). The simulator writes it into the problem as
+        ``x_start`` before :meth:`plan`, so that a dumped step reproduces the run's answer."""
+        return problem.x_start
+
     def plan(self, problem: StepProblem) -> StepResult:
         if problem.n_robots != self.n_robots or problem.n_targets != self.n_targets:
             raise ValueError(

@@ -16,3 +16,14 @@ class InputError(ValueError):
 
 class RenderBackendError(RuntimeError):
     """No OpenGL backend could open an offscreen context; the message says what to install."""
+
+
+class DivergenceError(RuntimeError):
+    """A run went numerically wrong: ``quantity`` stopped being finite at control step
+    ``step``. ``log`` holds the steps before it, when the run kept them."""
+
+    def __init__(self, step: int, quantity: str):
+        self.step = step
+        self.quantity = quantity
+        self.log = None
+        super().__init__(f"the run diverged at step {step}: {quantity} is not finite")

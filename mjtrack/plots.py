@@ -8,24 +8,20 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mjtrack.model.risk import risk_field  # noqa: E402
 from mjtrack.sim.log import EpisodeLog  # noqa: E402
 
 
 def trails(log: EpisodeLog, ax) -> None:
     """Top view: robots (black), true targets (red squares), estimates (blue), risk fields
     shaded at the targets' final positions, failures marked where they happened."""
-    template = log.problem_template
-    c = np.array(template["risk"]["c"])
-    sigma = np.array(template["risk"]["sigma"])
     final = log.targets[-1]
     low = np.minimum(log.robots.min(axis=(0, 1)), log.targets.min(axis=(0, 1))) - 2
     high = np.maximum(log.robots.max(axis=(0, 1)), log.targets.max(axis=(0, 1))) + 2
     gx, gy = np.meshgrid(np.linspace(low[0], high[0], 200), np.linspace(low[1], high[1], 200))
-    field = np.zeros_like(gx)
-    for j in range(len(c)):
-        d = np.stack([gx - final[j, 0], gy - final[j, 1]], axis=-1)
-        quad = np.einsum("...a,ab,...b->...", d, np.linalg.inv(sigma[j]), d)
-        field += c[j] / (2 * np.pi * np.sqrt(np.linalg.det(sigma[j]))) * np.exp(-0.5 * quad)
+    grid = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    field = risk_field(grid, final, log.team.risk_c, log.team.risk_sigma).sum(axis=1)
+    field = field.reshape(gx.shape)
     ax.contourf(gx, gy, field, levels=12, cmap="Reds", alpha=0.35)
     for i in range(log.robots.shape[1]):
         ax.plot(log.robots[:, i, 0], log.robots[:, i, 1], "k.-", ms=2, lw=0.6,
@@ -59,7 +55,7 @@ def trace_per_target(log: EpisodeLog, ax) -> None:
     trace = log.filter_trace()
     for j in range(trace.shape[1]):
         ax.semilogy(np.arange(log.steps), trace[:, j], color=f"C{j}", label=f"Tr(P_{j + 1})")
-    for j, rho in enumerate(log.problem_template["params"]["rho1"]):
+    for j, rho in enumerate(log.team.params.rho1):
         ax.axhline(rho, color=f"C{j}", ls="--", lw=0.8, label=f"ρ1_{j + 1}")
     failure_lines(log, ax)
     ax.set_ylabel("tracking error Tr(P_j)")

@@ -1,5 +1,6 @@
-<!-- The arena: floor, lights and a top-down camera. Robots and targets are attached at run
-     time (mjtrack.sim.world), one copy per team member and target, with name prefixes. -->
+<!-- The arena: floor and lights (videos frame their own top-down camera). Robots and targets
+     are attached at run time (mjtrack.sim.world), one copy per team member and target, with
+     name prefixes. -->
 <mujoco model="mjtrack scene">
   <!-- Bodies never touch and nothing is constrained: contact detection and the constraint
        solver are switched off so that a step is only the actuated slide dynamics. -->
@@ -19,6 +20,5 @@
   <worldbody>
     <light name="sun" pos="0 0 30" dir="0 0 -1" directional="true" diffuse="0.3 0.3 0.3" specular="0 0 0"/>
     <geom name="floor" type="plane" size="40 40 0.1" material="grid" contype="0" conaffinity="0"/>
-    <camera name="top" pos="0 0 30" xyaxes="1 0 0 0 1 0" fovy="45"/>
   </worldbody>
 </mujoco>

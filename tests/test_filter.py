@@ -4,7 +4,7 @@ import numpy as np
 
 from mjtrack.estimation import TeamKalmanFilter
 from mjtrack.generate import random_problem
-from mjtrack.model.sensors import SensorCatalogue, sample_measurements
+from mjtrack.model.sensors import SensorCatalogue, measurements
 from mjtrack.model.tracking import posterior_covariance
 
 SENSORS = SensorCatalogue(h=np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
@@ -43,6 +43,27 @@ def test_predict_matches_hand_computation():
     assert np.allclose(filt.mean, [[1.0, 2.0]])
 
 
+def sample(gamma, sensors, robots, targets, rng):
+    """Measurements with a fresh standard normal for every (robot, target, type)."""
+    noise = rng.standard_normal((len(robots), len(targets), sensors.count))
+    return measurements(gamma, sensors, robots, targets, noise)
+
+
+def test_measurements_are_the_model_written_out():
+    gamma = np.array([[1, 0, 1], [0, 1, 0]], dtype=np.int8)
+    robots, truth = np.array([[3.0, 4.0], [-1.0, 0.0]]), np.array([[0.0, 0.0], [1.0, 2.0]])
+    noise = np.arange(12.0).reshape(2, 2, 3) / 10.0
+    y = measurements(gamma, SENSORS, robots, truth, noise)
+    for j in range(2):
+        rows = []
+        for i in range(2):
+            r = np.hypot(*(robots[i] - truth[j]))
+            for kind in np.flatnonzero(gamma[i]):
+                variance = 1.0 / (SENSORS.w[kind] * np.exp(-SENSORS.lam[kind] * r))
+                rows.append(SENSORS.h[kind] @ truth[j] + noise[i, j, kind] * np.sqrt(variance))
+        assert np.allclose(y[j], rows, rtol=0, atol=1e-14)
+
+
 def test_update_matches_hand_written_kalman_update_with_failed_sensors(rng):
     robots = np.array([[-3.0, -4.0], [3.0, -4.0], [0.0, 5.0]])
     gamma = np.array([[1, 1, 1], [0, 1, 0], [0, 0, 0]], dtype=np.int8)
@@ -50,7 +71,7 @@ def test_update_matches_hand_written_kalman_update_with_failed_sensors(rng):
     filt = make_filter([[0.0, 0.0], [4.2, 0.4]], [np.eye(2), 2 * np.eye(2)])
     filt.predict()
     prior_mean, prior_cov = filt.mean.copy(), filt.cov.copy()
-    z = sample_measurements(gamma, SENSORS, robots, truth, rng)
+    z = sample(gamma, SENSORS, robots, truth, rng)
     assert all(len(zj) == 4 for zj in z)
     assert filt.update(gamma, robots, z)
     for j in range(2):
@@ -67,8 +88,8 @@ def test_no_working_sensor_is_prediction_only(rng):
     filt = make_filter([[1.0, 1.0]], [np.eye(2)])
     filt.predict()
     before = filt.mean.copy(), filt.cov.copy()
-    assert not filt.update(gamma, robots, sample_measurements(gamma, SENSORS, robots,
-                                                               np.zeros((1, 2)), rng))
+    assert not filt.update(gamma, robots, sample(gamma, SENSORS, robots, np.zeros((1, 2)),
+                                                  rng))
     assert np.array_equal(filt.mean, before[0]) and np.array_equal(filt.cov, before[1])
     assert np.allclose(filt.cov, 1.5 * np.eye(2))
 
@@ -80,7 +101,7 @@ def test_information_form_equals_filter_covariance(rng):
         filt = TeamKalmanFilter(problem.target_mean, problem.target_cov, problem.transition,
                                 np.zeros_like(problem.target_cov), problem.sensors)
         x = problem.robots + rng.normal(size=problem.robots.shape)
-        z = sample_measurements(problem.gamma, problem.sensors, x, problem.target_mean, rng)
+        z = sample(problem.gamma, problem.sensors, x, problem.target_mean, rng)
         filt.update(problem.gamma, x, z)
         expected = posterior_covariance(x, problem.gamma, problem.sensors, problem.target_mean,
                                         problem.prior_information)
@@ -91,7 +112,7 @@ def test_measurement_noise_has_the_model_variance():
     rng = np.random.default_rng(7)
     gamma = np.array([[1, 0, 1]], dtype=np.int8)
     robots, truth = np.array([[3.0, 4.0]]), np.array([[0.0, 0.0]])
-    samples = np.array([sample_measurements(gamma, SENSORS, robots, truth, rng)[0]
+    samples = np.array([sample(gamma, SENSORS, robots, truth, rng)[0]
                         for _ in range(20000)])
     expected = 1.0 / (SENSORS.w[[0, 2]] * np.exp(-SENSORS.lam[[0, 2]] * 5.0))
     assert np.allclose(samples.mean(axis=0), 0.0, atol=4 * np.sqrt(expected / 20000).max())

@@ -1,6 +1,7 @@
 """Videos: the MP4 itself, what its frames show against the camera projection of the log,
 atomic writing, the GL backend's errors, and the CLI."""
 
+import json
 import os
 import subprocess
 import sys
@@ -37,7 +38,9 @@ def episode(steps=STEPS, **options):
 
 @pytest.fixture(scope="module")
 def log():
-    return episode()
+    # A seed whose estimates stray more than 0.8 m from the targets in several frames, where
+    # the test below can tell the two apart.
+    return episode(seed=5)
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +147,7 @@ def test_targets_and_estimates_appear_at_their_projection(clip, log):
 def test_risk_shading_surrounds_each_target(clip, log):
     video, frames, _, _ = clip
     framing, frame, t = video.framing, frames[0], 0
-    sigma = np.array(log.problem_template["risk"]["sigma"])
+    sigma = np.asarray(log.team.risk_sigma)
     inner = risk_level_radius(max(RISK_LEVELS))
     for j in range(2):
         radius = inner * np.sqrt(np.linalg.eigvalsh(sigma[j]).min()) * 0.8
@@ -260,13 +263,56 @@ def test_cli_run_render_and_side_by_side(tmp_path, capsys):
     assert "aware-vs-plain.mp4: 6 frames" in capsys.readouterr().out
 
 
-def test_log_from_before_motion_was_recorded_is_refused_in_one_line(log, tmp_path, capsys):
+def _edit_header(change):
+    def spoil(folder):
+        meta = json.loads((folder / "meta.json").read_text())
+        change(meta)
+        (folder / "meta.json").write_text(json.dumps(meta))
+    return spoil
+
+
+def _drop_arrays(prefix):
+    def spoil(folder):
+        with np.load(folder / "episode.npz") as arrays:
+            kept = {name: arrays[name] for name in arrays.files if not name.startswith(prefix)}
+        np.savez_compressed(folder / "episode.npz", **kept)
+    return spoil
+
+
+def _shorten(name):
+    def spoil(folder):
+        with np.load(folder / "episode.npz") as arrays:
+            kept = {key: arrays[key] for key in arrays.files}
+        kept[name] = kept[name][:-1]
+        np.savez_compressed(folder / "episode.npz", **kept)
+    return spoil
+
+
+SPOILED_LOGS = [
+    ("older format", _edit_header(lambda m: m.update(format="mjtrack-episode/1")),
+     "run the episode again"),
+    ("no format", _edit_header(lambda m: m.pop("format")), "older mjtrack"),
+    ("extra header key", _edit_header(lambda m: m.update(colour="red")), "unknown ['colour']"),
+    ("missing header key", _edit_header(lambda m: m.pop("mjcf")), "missing ['mjcf']"),
+    ("bad team", _edit_header(lambda m: m["team"].update(gamma=[[2]])), "team.gamma"),
+    ("missing arrays", _drop_arrays("motion"), "lacks ['motion', 'motion_time']"),
+    ("too few states", _shorten("states"), "corrupt"),
+    ("truncated file", lambda f: (f / "episode.npz").write_bytes(
+        (f / "episode.npz").read_bytes()[:500]), "cannot be read"),
+    ("random bytes", lambda f: (f / "episode.npz").write_bytes(bytes(range(256)) * 8),
+     "cannot be read"),
+]
+
+
+@pytest.mark.parametrize(("case", "spoil", "message"), SPOILED_LOGS,
+                         ids=[c[0] for c in SPOILED_LOGS])
+def test_corrupt_foreign_or_older_log_is_refused_in_one_line(log, tmp_path, capsys, case,
+                                                             spoil, message):
     folder = log.save(tmp_path / "old")
-    with np.load(folder / "episode.npz") as arrays:
-        kept = {name: arrays[name] for name in arrays.files if not name.startswith("motion")}
-    np.savez_compressed(folder / "episode.npz", **kept)
+    spoil(folder)
     assert main(["render", str(folder), "--quiet"]) == 2
-    assert "older mjtrack" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "old.mp4").exists()
 
 

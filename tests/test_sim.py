@@ -121,7 +121,7 @@ def test_log_round_trip_and_dumped_step_solves_the_same(tmp_path):
     again = EpisodeLog.load(tmp_path)
     for name in ("robots", "planned", "states", "failures", "status", "delta"):
         assert np.array_equal(getattr(log, name), getattr(again, name))
-    assert again.problem_template == log.problem_template
+    assert again.header.team_document == log.header.team_document
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["steps"] == 12
     t = 7

@@ -16,10 +16,10 @@ import numpy as np
 
 from mjtrack import controllers
 from mjtrack.errors import InputError
-from mjtrack.experiments.metrics import SERIES, run_figures, run_series
 from mjtrack.scenario import Scenario
 from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
+from mjtrack.sim.metrics import SERIES, run_figures, run_series
 
 ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps")
 DASK_CONNECT_TIMEOUT = "10s"

@@ -9,9 +9,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mjtrack.experiments.ensemble import Ensemble  # noqa: E402
-from mjtrack.experiments.metrics import nearest_target_distance  # noqa: E402
 from mjtrack.plots import failure_lines, save_png, trace_per_target, trails  # noqa: E402
 from mjtrack.sim.log import EpisodeLog  # noqa: E402
+from mjtrack.sim.metrics import nearest_target_distance  # noqa: E402
 
 ARM_COLOURS = {"risk-aware": "tab:blue", "no-risk": "tab:red"}
 

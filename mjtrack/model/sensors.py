@@ -42,23 +42,24 @@ def robot_gram(gamma: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
     return np.einsum("il,lab->iab", gamma.astype(float), sensors.outer)
 
 
-def sample_measurements(
+def measurements(
     gamma: np.ndarray,
     sensors: SensorCatalogue,
     robots: np.ndarray,
     targets: np.ndarray,
-    rng: np.random.Generator,
-) -> list[np.ndarray]:
-    """y_ijl = h_l e_j + ν, ν ~ N(0, R_ijl), with the TRUE positions (MODEL.md §2).
+    noise: np.ndarray,
+) -> np.ndarray:
+    """y_ijl = h_l e_j + ν_ijl, ν_ijl = z_ijl·sqrt(R_ijl), with the TRUE positions (MODEL.md §2).
 
-    One stacked vector per target, robots in order and each robot's types in γ_i order, the
-    layout :meth:`TeamKalmanFilter.measurement_model` expects.
+    ``noise`` holds one standard normal z_ijl for every robot, target and sensor type (N×M×U),
+    working or not (MODEL.md §9: the draws must not depend on what the robots do); only the
+    working sensors' are used. Row j holds target j's stacked y_ij: robots in order, each
+    robot's types in γ_i order, the layout :meth:`TeamKalmanFilter.measurement_model`
+    expects (M × number of working sensors).
     """
+    distances = np.linalg.norm(robots[:, None, :] - targets[None, :, :], axis=2)
+    information = information_weights(np.ones_like(gamma), sensors, distances)
     robot_index, type_index = np.nonzero(gamma)
-    out = []
-    for target in targets:
-        distances = np.linalg.norm(robots[robot_index] - target, axis=1)
-        variance = 1.0 / (sensors.w[type_index] * np.exp(-sensors.lam[type_index] * distances))
-        clean = sensors.h[type_index] @ target
-        out.append(clean + rng.standard_normal(clean.shape) * np.sqrt(variance))
-    return out
+    clean = (targets @ sensors.h.T)[:, type_index]
+    spread = noise[robot_index, :, type_index] / np.sqrt(information[robot_index, :, type_index])
+    return clean + spread.T

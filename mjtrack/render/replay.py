@@ -33,14 +33,14 @@ class Replay:
         self.log = log
         self.label = label or default_label(log)
         self.trail = trail
-        self.world = World(log.robots.shape[1], log.targets.shape[1], log.timestep)
+        self.world = World.from_mjcf(log.header.mjcf, log.team.n_robots, log.team.n_targets)
         period = log.control_period
         self.times = frame_times(log.steps * period, fps, speed)
         self.qpos = np.column_stack([np.interp(self.times, log.motion_time, column)
                                      for column in log.motion.T])
         self.step = np.minimum(np.floor(self.times / period + 1e-9).astype(int), log.steps)
         self.robots, self.targets = self.world.qpos_positions(self.qpos)
-        self.sigma = np.array(log.problem_template["risk"]["sigma"], dtype=float)
+        self.sigma = np.asarray(log.team.risk_sigma)
         self.trace = log.filter_trace()
         self.failure_times = (log.failures[:, 0] + 1) * period
 

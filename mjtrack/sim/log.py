@@ -1,48 +1,112 @@
-"""The episode log: everything a run produced, saved as one ``episode.npz`` plus a small
-``summary.json``, and loadable back into the same object."""
+"""The episode log: a header (format version, scenario, team model, the compiled MJCF) and one
+frozen record per control step, saved as ``meta.json`` + ``episode.npz`` and loadable back into
+the same typed object."""
 
 import json
-from dataclasses import dataclass, fields
+import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from mjtrack.errors import InputError
-from mjtrack.model.problem import StepProblem
+from mjtrack.model.problem import StepProblem, TeamModel, read_json
+from mjtrack.sim.metrics import episode_summary
 
-ARRAYS = ("robots", "targets", "planned", "estimate", "covariance", "predicted_mean",
-          "predicted_cov", "gamma", "delta", "objective", "trace_P", "trace_Oinv",
-          "solve_time", "physics_time", "filter_time", "controller_time", "states", "failures",
-          "status", "error", "motion", "motion_time")
+LOG_FORMAT = "mjtrack-episode/2"
 
 
-@dataclass
-class EpisodeLog:
-    """Per step t = 0..K−1 (K steps run; positions and Γ, Δ and physics states have K+1 rows,
-    the last being the state after the final step).
+@dataclass(frozen=True)
+class State:
+    """The world and the team after a step (or at the start): true positions, working sensors
+    Γ, Δ, MuJoCo's integration state, and the motion within the step that led here (the full
+    ``qpos`` at every velocity-command update, at simulation times ``motion_time``)."""
 
-    ``failures`` rows are (step, robot, sensor type, target); ``status`` is the controller's
-    status per step (or ``controller_error``) and ``error`` its message ('' when none);
-    ``objective``, ``trace_P`` (f_j) and ``trace_Oinv`` (g) are the controller's answer
-    evaluated at the x it returned; ``problem_template`` is the step file of step 0, from which
-    :meth:`step_problem` rebuilds any step; ``motion`` holds the full ``qpos`` at every
-    velocity-command update within the control periods (at simulation times
-    ``motion_time``, starting with the initial state), the motion a video replays between the
-    logged states."""
+    robots: np.ndarray
+    targets: np.ndarray
+    gamma: np.ndarray
+    delta: float
+    physics: np.ndarray
+    motion: np.ndarray
+    motion_time: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """Control step t, whole: what the filter knew (posterior ê_j, P_j and the predicted ê⁻,
+    P⁻ the controller planned with), what the controller answered (its warm start, x, status,
+    error message, and its answer evaluated exactly at x), the state after the step, the
+    failures it caused as (robot, sensor type, target), and where the time went."""
+
+    estimate: np.ndarray
+    covariance: np.ndarray
+    predicted_mean: np.ndarray
+    predicted_cov: np.ndarray
+    x_start: np.ndarray | None
+    planned: np.ndarray
+    status: str
+    error: str
+    objective: float
+    trace_P: np.ndarray
+    trace_Oinv: float
+    solve_time: float
+    after: State
+    failures: tuple[tuple[int, int, int], ...]
+    filter_time: float
+    controller_time: float
+    physics_time: float
+
+
+@dataclass(frozen=True)
+class LogHeader:
+    """What is the same for every step: the scenario (its name and its configuration), the
+    controller's name, the seed, the team model, the compiled MJCF the physics ran, and the
+    control period and physics timestep."""
 
     scenario: str
     controller: str
     seed: int
     risk_aware: bool
+    team: TeamModel
+    team_document: dict
+    config: dict
+    mjcf: str
+    control_period: float
+    timestep: float
+
+
+STEP_ARRAYS = ("planned", "estimate", "covariance", "predicted_mean", "predicted_cov",
+               "x_start", "objective", "trace_P", "trace_Oinv", "solve_time", "physics_time",
+               "filter_time", "controller_time", "status", "error")
+STATE_ARRAYS = ("robots", "targets", "gamma", "delta", "states")
+ARRAYS = (*STEP_ARRAYS, *STATE_ARRAYS, "failures", "motion", "motion_time")
+HEADER_KEYS = ("format", "scenario", "controller", "seed", "risk_aware", "team", "config",
+               "mjcf", "control_period", "timestep", "interrupted")
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeLog:
+    """Every step of one run, stacked. Per step t = 0..K−1 (K steps run): ``planned`` x,
+    ``x_start`` (NaN rows where the controller had none), ``estimate``/``covariance`` (the
+    posterior), ``predicted_mean``/``predicted_cov`` (the program's ê⁻, P⁻), ``objective``,
+    ``trace_P`` (f_j) and ``trace_Oinv`` (g) of the answer evaluated at x, ``status``,
+    ``error`` ('' when none) and the timings. Per state t = 0..K: ``robots``, ``targets``,
+    ``gamma``, ``delta`` and MuJoCo's ``states``. ``failures`` rows are (step, robot, sensor
+    type, target); ``motion``/``motion_time`` the qpos at every velocity-command update,
+    starting with the initial state."""
+
+    header: LogHeader
     robots: np.ndarray
     targets: np.ndarray
+    gamma: np.ndarray
+    delta: np.ndarray
+    states: np.ndarray
     planned: np.ndarray
+    x_start: np.ndarray
     estimate: np.ndarray
     covariance: np.ndarray
     predicted_mean: np.ndarray
     predicted_cov: np.ndarray
-    gamma: np.ndarray
-    delta: np.ndarray
     objective: np.ndarray
     trace_P: np.ndarray
     trace_Oinv: np.ndarray
@@ -50,16 +114,56 @@ class EpisodeLog:
     physics_time: np.ndarray
     filter_time: np.ndarray
     controller_time: np.ndarray
-    states: np.ndarray
-    failures: np.ndarray
     status: np.ndarray
     error: np.ndarray
+    failures: np.ndarray
     motion: np.ndarray
     motion_time: np.ndarray
-    problem_template: dict
-    control_period: float
-    timestep: float
     interrupted: bool = False
+
+    @classmethod
+    def from_records(cls, header: LogHeader, initial: State, records: list[StepRecord],
+                     interrupted: bool = False) -> "EpisodeLog":
+        n, m = header.team.n_robots, header.team.n_targets
+        states = [initial, *(record.after for record in records)]
+
+        def stack(name, shape, dtype=float):
+            values = [getattr(record, name) for record in records]
+            return np.array(values, dtype=dtype).reshape((len(records), *shape))
+
+        x_start = [np.full((n, 2), np.nan) if r.x_start is None else r.x_start
+                   for r in records]
+        return cls(
+            header=header,
+            robots=np.array([s.robots for s in states]),
+            targets=np.array([s.targets for s in states]),
+            gamma=np.array([s.gamma for s in states]),
+            delta=np.array([s.delta for s in states], dtype=float),
+            states=np.array([s.physics for s in states]),
+            planned=stack("planned", (n, 2)),
+            x_start=np.array(x_start, dtype=float).reshape(len(records), n, 2),
+            estimate=stack("estimate", (m, 2)), covariance=stack("covariance", (m, 2, 2)),
+            predicted_mean=stack("predicted_mean", (m, 2)),
+            predicted_cov=stack("predicted_cov", (m, 2, 2)),
+            objective=stack("objective", ()), trace_P=stack("trace_P", (m,)),
+            trace_Oinv=stack("trace_Oinv", ()), solve_time=stack("solve_time", ()),
+            physics_time=stack("physics_time", ()), filter_time=stack("filter_time", ()),
+            controller_time=stack("controller_time", ()),
+            status=np.array([r.status for r in records], dtype=str),
+            error=np.array([r.error for r in records], dtype=str),
+            failures=np.array([(t, *event) for t, r in enumerate(records)
+                               for event in r.failures], dtype=np.int64).reshape(-1, 4),
+            motion=np.concatenate([s.motion for s in states]),
+            motion_time=np.concatenate([s.motion_time for s in states]),
+            interrupted=interrupted)
+
+    scenario = property(lambda self: self.header.scenario)
+    controller = property(lambda self: self.header.controller)
+    seed = property(lambda self: self.header.seed)
+    risk_aware = property(lambda self: self.header.risk_aware)
+    team = property(lambda self: self.header.team)
+    control_period = property(lambda self: self.header.control_period)
+    timestep = property(lambda self: self.header.timestep)
 
     @property
     def steps(self) -> int:
@@ -70,52 +174,108 @@ class EpisodeLog:
         return np.trace(self.covariance, axis1=2, axis2=3)
 
     def step_problem(self, t: int) -> StepProblem:
-        """The program the controller solved at step t, as a StepProblem."""
-        data = dict(self.problem_template)
-        data["robots"] = self.robots[t].tolist()
-        data["gamma"] = self.gamma[t].astype(int).tolist()
-        data["targets"] = {**data["targets"], "mean": self.predicted_mean[t].tolist(),
-                           "cov": self.predicted_cov[t].tolist()}
-        return StepProblem.from_dict(data)
+        """The program the controller solved at step t, with the warm start it was given."""
+        start = None if np.isnan(self.x_start[t]).any() else self.x_start[t]
+        return self.team.problem(self.robots[t], self.gamma[t], self.predicted_mean[t],
+                                 self.predicted_cov[t], margin=float(self.delta[t]),
+                                 x_start=start)
 
     def summary(self) -> dict:
-        first_unobservable = np.flatnonzero(self.delta <= 0)
-        return {
-            "scenario": self.scenario, "controller": self.controller, "seed": self.seed,
-            "risk_aware": self.risk_aware, "steps": self.steps,
-            "interrupted": self.interrupted,
-            "failures": int(len(self.failures)),
-            "final_delta": float(self.delta[-1]),
-            "first_unobservable_step": (int(first_unobservable[0])
-                                        if first_unobservable.size else None),
-            "mean_trace_P": float(self.filter_trace().sum(axis=1).mean()) if self.steps else None,
-            "statuses": {s: int(c) for s, c in zip(*np.unique(self.status, return_counts=True),
-                                                   strict=True)},
-            "solve_time_median_s": float(np.median(self.solve_time)) if self.steps else None,
-            "step_time_s": {
-                "physics": float(self.physics_time.mean()) if self.steps else None,
-                "filter": float(self.filter_time.mean()) if self.steps else None,
-                "controller": float(self.controller_time.mean()) if self.steps else None,
-            },
-        }
+        return episode_summary(self)
 
     def save(self, folder) -> Path:
+        """``meta.json`` (the header), ``episode.npz`` (the arrays) and ``summary.json``."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(folder / "episode.npz",
                             **{name: np.asarray(getattr(self, name)) for name in ARRAYS})
-        meta = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAYS}
+        h = self.header
+        meta = {"format": LOG_FORMAT, "scenario": h.scenario, "controller": h.controller,
+                "seed": h.seed, "risk_aware": h.risk_aware, "team": h.team_document,
+                "config": h.config, "mjcf": h.mjcf, "control_period": h.control_period,
+                "timestep": h.timestep, "interrupted": self.interrupted}
         (folder / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
         (folder / "summary.json").write_text(json.dumps(self.summary(), indent=1) + "\n")
         return folder
 
     @classmethod
     def load(cls, folder) -> "EpisodeLog":
+        """Read a log written by :meth:`save`; a corrupt, foreign or older one is an
+        InputError that says which file and what is wrong."""
         folder = Path(folder)
-        meta = json.loads((folder / "meta.json").read_text())
-        with np.load(folder / "episode.npz", allow_pickle=False) as arrays:
-            missing = [name for name in ARRAYS if name not in arrays.files]
+        meta = _read_header(folder / "meta.json")
+        arrays = _read_arrays(folder / "episode.npz")
+        try:
+            team = StepProblem.from_dict(meta["team"]).team
+        except InputError as error:
+            raise InputError(f"{folder / 'meta.json'}: team.{error.field}", error.problem
+                             ) from None
+        try:
+            header = LogHeader(
+                scenario=str(meta["scenario"]), controller=str(meta["controller"]),
+                seed=int(meta["seed"]), risk_aware=bool(meta["risk_aware"]), team=team,
+                team_document=meta["team"], config=meta["config"], mjcf=str(meta["mjcf"]),
+                control_period=float(meta["control_period"]),
+                timestep=float(meta["timestep"]))
+        except (TypeError, ValueError) as error:
+            raise InputError(str(folder / "meta.json"), f"holds a malformed header ({error})"
+                             ) from None
+        log = cls(header=header, interrupted=bool(meta["interrupted"]), **arrays)
+        _check_shapes(log, folder / "episode.npz")
+        return log
+
+
+def _read_header(path: Path) -> dict:
+    if not path.is_file():
+        raise InputError(str(path.parent), "holds no episode log (meta.json is missing); "
+                                           "write one with 'mjtrack run'")
+    meta = read_json(path)
+    if not isinstance(meta, dict):
+        raise InputError(str(path), "is not an mjtrack episode header")
+    if "format" not in meta:
+        raise InputError(str(path), "has no format version: it was written by an older "
+                                    "mjtrack, or is no episode log; run the episode again")
+    if meta["format"] != LOG_FORMAT:
+        raise InputError(str(path), f"is a log of format {meta['format']!r}; this mjtrack "
+                                    f"reads {LOG_FORMAT!r}: run the episode again")
+    missing = [key for key in HEADER_KEYS if key not in meta]
+    extra = [key for key in meta if key not in HEADER_KEYS]
+    if missing or extra:
+        raise InputError(str(path), f"is not a whole episode header (missing {missing}, "
+                                    f"unknown {extra})")
+    return meta
+
+
+def _read_arrays(path: Path) -> dict:
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            missing = [name for name in ARRAYS if name not in stored.files]
             if missing:
-                raise InputError(str(folder), f"episode.npz lacks {missing}: it was written by "
-                                              "an older mjtrack; run the episode again")
-            return cls(**meta, **{name: arrays[name] for name in ARRAYS})
+                raise InputError(str(path), f"lacks {missing}: not a log of this mjtrack")
+            return {name: stored[name] for name in ARRAYS}
+    except InputError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        raise InputError(str(path), f"cannot be read as an episode log ({error})") from None
+
+
+def _check_shapes(log: EpisodeLog, path: Path) -> None:
+    k, n, m = log.steps, log.team.n_robots, log.team.n_targets
+    expected = {"planned": (k, n, 2), "x_start": (k, n, 2), "estimate": (k, m, 2),
+                "covariance": (k, m, 2, 2), "predicted_mean": (k, m, 2),
+                "predicted_cov": (k, m, 2, 2), "trace_P": (k, m), "robots": (k + 1, n, 2),
+                "targets": (k + 1, m, 2), "gamma": (k + 1, n, log.team.sensors.count)}
+    expected.update({name: (k,) for name in ("objective", "trace_Oinv", "solve_time",
+                                              "physics_time", "filter_time",
+                                              "controller_time", "status", "error")})
+    expected["delta"] = (k + 1,)
+    for name, shape in expected.items():
+        if getattr(log, name).shape != shape:
+            raise InputError(str(path), f"{name} has shape {getattr(log, name).shape}, "
+                                        f"expected {shape}: the log is corrupt")
+    if len(log.states) != k + 1 or log.failures.ndim != 2 or log.failures.shape[1] != 4:
+        raise InputError(str(path), "states or failures do not match the steps: the log is "
+                                    "corrupt")
+    if len(log.motion) != len(log.motion_time) or not len(log.motion):
+        raise InputError(str(path), "the motion does not match its times: the log is corrupt")
+

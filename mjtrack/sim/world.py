@@ -1,6 +1,7 @@
-"""The scene of one scenario, composed at run time with ``mujoco.MjSpec``: the arena of
-``models/scene.xml`` with one ``models/robot`` attached per team member (prefix ``robot<i>/``)
-and one ``models/target`` per target (prefix ``target<j>/``)."""
+"""The physics of one scenario and nothing else: the arena of ``models/scene.xml`` with one
+``models/robot`` attached per team member (prefix ``robot<i>/``) and one ``models/target`` per
+target (prefix ``target<j>/``), composed at run time with ``mujoco.MjSpec``; positions in,
+velocity commands out."""
 
 from importlib import resources
 
@@ -9,10 +10,11 @@ import numpy as np
 
 
 def model_path(name: str) -> str:
-    return str(resources.files("mjtrack.models") / name)
+    return str(resources.files("mjtrack.mjcf") / name)
 
 
-def compose(n_robots: int, n_targets: int, timestep: float) -> mujoco.MjModel:
+def compose(n_robots: int, n_targets: int, timestep: float) -> mujoco.MjSpec:
+    """The scene's spec with the team and the targets attached (not yet compiled)."""
     spec = mujoco.MjSpec.from_file(model_path("scene.xml"))
     spec.option.timestep = timestep
     for kind, count in (("robot", n_robots), ("target", n_targets)):
@@ -20,7 +22,7 @@ def compose(n_robots: int, n_targets: int, timestep: float) -> mujoco.MjModel:
             child = mujoco.MjSpec.from_file(model_path(f"{kind}/{kind}.xml"))
             frame = spec.worldbody.add_frame()
             spec.attach(child, prefix=f"{kind}{index}/", frame=frame)
-    return spec.compile()
+    return spec
 
 
 class World:
@@ -32,7 +34,20 @@ class World:
     COMMAND_EVERY = 10
 
     def __init__(self, n_robots: int, n_targets: int, timestep: float):
-        self.model = compose(n_robots, n_targets, timestep)
+        spec = compose(n_robots, n_targets, timestep)
+        self._init(spec.compile(), n_robots, n_targets)
+        self.mjcf = spec.to_xml()
+
+    @classmethod
+    def from_mjcf(cls, mjcf: str, n_robots: int, n_targets: int) -> "World":
+        """The world of a compiled MJCF document (an episode log's), not today's model files."""
+        world = cls.__new__(cls)
+        world._init(mujoco.MjModel.from_xml_string(mjcf), n_robots, n_targets)
+        world.mjcf = mjcf
+        return world
+
+    def _init(self, model: mujoco.MjModel, n_robots: int, n_targets: int) -> None:
+        self.model = model
         self.data = mujoco.MjData(self.model)
         self.n_robots, self.n_targets = n_robots, n_targets
         self._robot_q = self._addresses("robot", n_robots, "qposadr")
@@ -71,9 +86,6 @@ class World:
     def command(self, robot_velocity: np.ndarray, target_velocity: np.ndarray) -> None:
         self.data.ctrl[self._robot_u] = robot_velocity
         self.data.ctrl[self._target_u] = target_velocity
-
-    def step(self) -> None:
-        mujoco.mj_step(self.model, self.data)
 
     def drive(self, robot_goals: np.ndarray, target_goals: np.ndarray,
               substeps: int) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,124 @@
+"""The tracking task of one episode (MODEL.md §9–10): the filter, the targets' motion, the
+sensor failures, Γ and Δ. It knows the world only through positions and the team only through
+its :class:`TeamModel`; every hook takes the world and the run's random streams, the way
+dm_control's tasks take ``(physics, random_state)``."""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjtrack.errors import DivergenceError
+from mjtrack.estimation import TeamKalmanFilter
+from mjtrack.model.problem import StepProblem
+from mjtrack.model.risk import risk_field
+from mjtrack.model.sensors import measurements
+from mjtrack.paths import scripted_inputs
+from mjtrack.scenario import Scenario
+from mjtrack.sim.streams import RandomStreams
+from mjtrack.sim.world import World
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the filter knows after step t's measurements: the posterior ê_j, P_j, and the
+    program the controller is asked to solve with ê⁻, P⁻ predicted for t+1."""
+
+    estimate: np.ndarray
+    covariance: np.ndarray
+    problem: StepProblem
+    filter_time: float
+
+
+def apply_failures(gamma: np.ndarray, probability: np.ndarray, detect: np.ndarray,
+                   pick: np.ndarray) -> list[tuple[int, int, int]]:
+    """MODEL.md §9: robot i is detected by target j when ``detect[i, j]`` < min(1, s·φ_j(x_i))
+    (``probability``); each detection disables one of robot i's working sensors, the
+    ``pick[i, j]``-th quantile of them, i.e. uniformly. ``detect`` and ``pick`` are uniforms
+    drawn for every pair, used or not. Mutates ``gamma``; returns (robot, sensor, target)."""
+    events = []
+    for i, j in zip(*np.nonzero(detect < probability), strict=True):
+        working = np.flatnonzero(gamma[i])
+        if working.size:
+            lost = int(working[min(int(pick[i, j] * working.size), working.size - 1)])
+            gamma[i, lost] = 0
+            events.append((int(i), lost, int(j)))
+    return events
+
+
+class TrackingTask:
+    """Filter, failures, Γ and Δ of ``scenario`` over one episode."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.team = scenario.team_model()
+        self.prior_cov = np.tile(scenario.initial_cov * np.eye(2), (scenario.n_targets, 1, 1))
+        self.noise_root = np.linalg.cholesky(
+            np.array([t.process_noise for t in scenario.targets]))
+        self.t = 0
+
+    def initialize_episode(self, world: World, streams: RandomStreams) -> None:
+        """Bodies at their starts, ê_j(0) ~ N(e_j(0), P_j(0)), Γ = Γ⁰, the targets' inputs."""
+        sc = self.scenario
+        world.reset(sc.robot_starts(), sc.target_starts())
+        noise = streams.initial_estimates.standard_normal((sc.n_targets, 2))
+        root = np.linalg.cholesky(self.prior_cov)
+        mean = sc.target_starts() + np.einsum("jab,jb->ja", root, noise)
+        self.filter = TeamKalmanFilter(mean, self.prior_cov, self.team.transition,
+                                       self.team.process_noise, self.team.sensors)
+        self.inputs = np.stack([scripted_inputs(target, sc.steps, streams.target_motion)
+                                for target in sc.targets], axis=1)
+        self.gamma = self.team.gamma_deploy.copy()
+        self.delta = self.team.sensing_margin(self.gamma)
+        self.t = 0
+
+    def observe(self, world: World, streams: RandomStreams) -> Observation:
+        """MODEL.md §10 step 1: predict, update with measurements of the TRUE targets from
+        the robots' positions, then the program of step t with ê⁻, P⁻ for t+1."""
+        started = time.perf_counter()
+        robots, targets = world.robot_positions(), world.target_positions()
+        noise = streams.measurement_noise.standard_normal(
+            (len(robots), len(targets), self.team.sensors.count))
+        self.filter.predict()
+        self.filter.update(self.gamma, robots,
+                           measurements(self.gamma, self.team.sensors, robots, targets, noise))
+        mean, cov = self.filter.predicted()
+        self._check_finite(mean, cov)
+        problem = self.team.problem(robots, self.gamma.copy(), mean, cov, margin=self.delta)
+        return Observation(self.filter.mean.copy(), self.filter.cov.copy(), problem,
+                           time.perf_counter() - started)
+
+    def target_goals(self, world: World, streams: RandomStreams) -> np.ndarray:
+        """e_j(t+1) = A_j e_j(t) + B_j u_j(t) + w_j(t), w_j ~ N(0, Q_j^true) (MODEL.md §3)."""
+        targets = world.target_positions()
+        noise = streams.target_motion.standard_normal(targets.shape)
+        return (np.einsum("jab,jb->ja", self.team.transition, targets) + self.inputs[self.t]
+                + np.einsum("jab,jb->ja", self.noise_root, noise))
+
+    def after_step(self, world: World, streams: RandomStreams) -> list[tuple[int, int, int]]:
+        """MODEL.md §10 steps 4–5: failures at (x_{t+1}, e_{t+1}), then Δ; t ← t+1."""
+        robots, targets = world.robot_positions(), world.target_positions()
+        self._check_finite_positions(robots, targets)
+        shape = (len(robots), len(targets))
+        detect = streams.failures.random(shape)
+        pick = streams.failures.random(shape)
+        probability = np.minimum(1.0, self.scenario.failure_scale * risk_field(
+            robots, targets, self.team.risk_c, self.team.risk_sigma))
+        events = apply_failures(self.gamma, probability, detect, pick)
+        if events:
+            self.delta = self.team.sensing_margin(self.gamma)
+        self.t += 1
+        return events
+
+    def _check_finite(self, mean: np.ndarray, cov: np.ndarray) -> None:
+        for j in range(len(mean)):
+            if not np.all(np.isfinite(self.filter.mean[j])) or not np.all(np.isfinite(mean[j])):
+                raise DivergenceError(self.t, f"the estimate of target {j + 1}")
+            if not np.all(np.isfinite(cov[j])) or not np.isfinite(np.trace(self.filter.cov[j])):
+                raise DivergenceError(self.t, f"Tr(P_{j + 1})")
+
+    def _check_finite_positions(self, robots: np.ndarray, targets: np.ndarray) -> None:
+        if not np.all(np.isfinite(robots)):
+            raise DivergenceError(self.t, "a robot's position")
+        if not np.all(np.isfinite(targets)):
+            raise DivergenceError(self.t, "a target's position")
