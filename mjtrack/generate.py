@@ -6,10 +6,10 @@ the targets, covariances are positive definite, risk peaks are at most 1.
 
 import numpy as np
 
-from mjtrack.model.gramian import transition_powers
+from mjtrack.model.gramian import observable, transition_powers
 from mjtrack.model.margin import minimal_observable_count
 from mjtrack.model.problem import ProgramParameters, StepProblem
-from mjtrack.model.sensors import SensorCatalogue
+from mjtrack.model.sensors import SensorCatalogue, robot_gram
 
 PAPER_TYPES = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
 
@@ -39,12 +39,14 @@ def random_problem(
     delta: float | None = None,
     close_start: bool = False,
     spread: float = 6.0,
+    unobservable: bool = False,
 ) -> StepProblem:
     """One step problem with N robots and M targets, drawn from ``rng``.
 
     ``paper`` picks the printed parameter set (MODEL.md §11); ``failed_fraction`` of the
     deployed sensors are failed (Γ may then be unobservable); ``close_start`` places two robots
-    closer than d_n.
+    closer than d_n; ``unobservable`` then fails working sensors one at a time, at random,
+    until Γ no longer observes the targets (MODEL.md §6).
     """
     base = PAPER_PARAMETERS[paper]
     h = PAPER_TYPES if paper_sensors else rng.normal(size=(rng.integers(2, 5), 2))
@@ -63,6 +65,9 @@ def random_problem(
         if minimal_observable_count(types, sensors.outer, powers) is not None:
             break
     gamma = gamma_deploy * (rng.random(gamma_deploy.shape) >= failed_fraction)
+    while unobservable and observable(robot_gram(gamma, sensors).sum(axis=0), powers):
+        working = np.argwhere(gamma)
+        gamma[tuple(working[rng.integers(len(working))])] = 0
 
     target_mean = rng.uniform(-spread / 2, spread / 2, (n_targets, 2))
     target_cov = np.array([random_spd(rng, rng.uniform(0.3, 2.0)) for _ in range(n_targets)])
