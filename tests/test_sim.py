@@ -187,3 +187,45 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_steps_done():
     log = run_episode(short(steps=10), controllers.create("scp", 2, 2), progress=interrupt)
     assert log.interrupted and log.steps == 3
     assert len(log.robots) == 4 and len(log.delta) == 4 and len(log.states) == 4
+
+
+def test_paired_arms_see_the_same_targets_and_the_same_noise(monkeypatch):
+    """MODEL.md §9: two arms on one seed (risk-aware and no-risk, whose Γ soon differ) have
+    bit-identical true target trajectories and identical measurement-noise draws, and no
+    stream's draw count depends on what the robots do."""
+    import mjtrack.sim.task as task
+
+    drawn = []
+
+    def recording(gamma, sensors, robots, targets, noise):
+        drawn[-1].append(noise.copy())
+        return task_measurements(gamma, sensors, robots, targets, noise)
+
+    task_measurements = task.measurements
+    monkeypatch.setattr(task, "measurements", recording)
+    logs = []
+    for options in ({}, {"risk_aware": False}):
+        drawn.append([])
+        sc = short(steps=60, seed=3, **options)
+        logs.append(run_episode(sc, controllers.create("scp", 2, 2)))
+    aware, plain = logs
+    assert not np.array_equal(aware.robots, plain.robots)
+    assert not np.array_equal(aware.gamma[-1], plain.gamma[-1])
+    assert np.array_equal(aware.targets, plain.targets)
+    assert len(drawn[0]) == len(drawn[1]) == 60
+    for a, b in zip(*drawn, strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_the_streams_are_independent_children_of_the_seed():
+    from mjtrack.sim.streams import RandomStreams
+
+    a, b = RandomStreams.from_seed(7), RandomStreams.from_seed(7)
+    assert a.failures.random() == b.failures.random()
+    children = np.random.SeedSequence(7).spawn(4)
+    for generator, child in zip((a.initial_estimates, a.target_motion, a.measurement_noise,
+                                 a.failures), children, strict=True):
+        expected = np.random.default_rng(child).random(3)
+        if generator is a.failures:
+            expected = np.random.default_rng(child).random(4)[1:]
+        assert np.array_equal(generator.random(3), expected)
