@@ -3,7 +3,7 @@ VENV   ?= .venv
 PYTHON := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 DEBIAN_PACKAGES := libosmesa6 libgl1 libegl1
-EXTRAS ?= test,snopt,dask
+EXTRAS ?= test,snopt,dask,gym
 
 .PHONY: setup system-packages demo test bench lint clean
 

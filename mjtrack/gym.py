@@ -1,0 +1,105 @@
+"""A Gymnasium environment over mjtrack's closed loop (``pip install 'mjtrack[gym]'``), so that
+a learned or scripted policy is one more way to drive the team.
+
+Registered on import as ``mjtrack/Tracking-v0``::
+
+    import gymnasium
+    import mjtrack.gym  # noqa: F401 - registers the environment
+    env = gymnasium.make("mjtrack/Tracking-v0", scenario="paper-exp2")
+
+- Observation (a ``Dict``): ``estimate`` ê_j (M×2) and ``covariance`` P_j (M×2×2) of the
+  filter after this step's measurements, ``gamma`` the working sensors Γ (N×U, 0/1),
+  ``delta`` the sensing margin Δ (1), ``robots`` the robots' positions x (N×2).
+- Action: each robot's displacement as a fraction of the move limit, in [−1, 1]^(N×2); a
+  displacement longer than 1 is shortened onto the unit disc, so x_i = x_i0 + d_m·a_i always
+  keeps ‖x_i − x_i0‖ ≤ d_m (MODEL.md §8).
+- Reward: −Σ_j Tr P_j(x), the tracking error the team gets by measuring from the x it moved
+  to (MODEL.md §4, f_j), minus ``failure_penalty`` for every sensor lost in the step.
+- Termination: every sensor of the team is lost (nothing left to track with). Truncation: the
+  scenario's ``steps`` are done.
+- ``info`` holds ``failures``, the (robot, sensor, target) lost in the last step. The
+  per-step program of the paper's controller for the current observation is
+  ``env.unwrapped.problem`` (a :class:`StepProblem`), so a policy can call any mjtrack
+  controller, or ask the model for f_j, g and their gradients.
+"""
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from mjtrack import scenario as scenarios
+from mjtrack.scenario import Scenario
+from mjtrack.sim.environment import Environment
+
+ENV_ID = "mjtrack/Tracking-v0"
+
+
+class TrackingEnv(gymnasium.Env):
+    """The closed loop of ``scenario`` (a bundled name, a file, or a :class:`Scenario`)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str | Scenario = "paper-exp1", failure_penalty: float = 10.0):
+        self.scenario = scenario if isinstance(scenario, Scenario) else scenarios.load(scenario)
+        self.failure_penalty = float(failure_penalty)
+        self.loop = Environment(self.scenario)
+        n, m = self.scenario.n_robots, self.scenario.n_targets
+        u = len(self.scenario.sensors)
+        unbounded = {"low": -np.inf, "high": np.inf, "dtype": np.float64}
+        self.observation_space = spaces.Dict({
+            "estimate": spaces.Box(shape=(m, 2), **unbounded),
+            "covariance": spaces.Box(shape=(m, 2, 2), **unbounded),
+            "gamma": spaces.MultiBinary((n, u)),
+            "delta": spaces.Box(shape=(1,), **unbounded),
+            "robots": spaces.Box(shape=(n, 2), **unbounded),
+        })
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n, 2), dtype=np.float64)
+        self._observation = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        episode_seed = int(self.np_random.integers(2**31)) if seed is None else seed
+        problem = self.loop.reset(episode_seed)
+        self._observation = self.loop.observation
+        return self._observe(problem.robots, problem.gamma, problem.sensing_margin), {
+            "failures": ()}
+
+    @property
+    def problem(self):
+        """The program of MODEL.md §8 for the current observation (None after the end)."""
+        return None if self._observation is None else self._observation.problem
+
+    def step(self, action):
+        if self._observation is None:
+            raise RuntimeError("call reset() before step(), and again after the episode ends")
+        problem = self._observation.problem
+        displacement = np.clip(np.asarray(action, dtype=float).reshape(problem.robots.shape),
+                               -1.0, 1.0)
+        length = np.linalg.norm(displacement, axis=1, keepdims=True)
+        displacement = displacement / np.maximum(length, 1.0)
+        x = problem.robots + problem.params.d_m * displacement
+        tracking = float(problem.evaluate(x).trace_P.sum())
+        transition = self.loop.step(x)
+        after = transition.after
+        reward = -tracking - self.failure_penalty * len(transition.failures)
+        if transition.next is not None:
+            self._observation = transition.next
+        terminated = not after.gamma.any()
+        truncated = self.loop.done and not terminated
+        observation = self._observe(after.robots, after.gamma, after.delta)
+        info = {"failures": transition.failures}
+        if terminated or truncated:
+            self._observation = None
+        return observation, reward, terminated, truncated, info
+
+    def _observe(self, robots, gamma, delta) -> dict:
+        seen = self._observation
+        return {"estimate": np.array(seen.estimate, dtype=np.float64),
+                "covariance": np.array(seen.covariance, dtype=np.float64),
+                "gamma": np.array(gamma, dtype=np.int8),
+                "delta": np.array([delta], dtype=np.float64),
+                "robots": np.array(robots, dtype=np.float64)}
+
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="mjtrack.gym:TrackingEnv")

@@ -1,0 +1,79 @@
+"""The Gymnasium environment: Gymnasium's own conformance check, determinism, and the
+documented action, reward and termination against the closed loop written out."""
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import mjtrack.gym  # noqa: E402,F401 - registers the environment
+from mjtrack import controllers  # noqa: E402
+from mjtrack import scenario as scenarios  # noqa: E402
+from mjtrack.sim.episode import run_episode  # noqa: E402
+
+
+def short(steps=8, **options):
+    return scenarios.load("paper-exp1").with_options(steps=steps, **options)
+
+
+def test_passes_gymnasium_check_env():
+    env = gymnasium.make("mjtrack/Tracking-v0", scenario=short()).unwrapped
+    check_env(env, skip_render_check=True)
+
+
+def test_same_seed_same_episode():
+    def rollout(seed):
+        env = gymnasium.make("mjtrack/Tracking-v0", scenario=short())
+        observation, _ = env.reset(seed=seed)
+        actions = np.random.default_rng(0).uniform(-1, 1, (8, 2, 2))
+        out = [observation["robots"]]
+        for action in actions:
+            observation, reward, *_ = env.step(action)
+            out += [observation["robots"], observation["estimate"], np.array([reward])]
+        return np.concatenate([a.ravel() for a in out])
+
+    assert np.array_equal(rollout(4), rollout(4))
+    assert not np.array_equal(rollout(4), rollout(5))
+
+
+def test_holding_position_is_the_hold_controller_and_reward_is_as_documented():
+    sc = short(steps=6, failure_scale=300.0)
+    env = mjtrack.gym.TrackingEnv(sc, failure_penalty=7.0)
+    observation, _ = env.reset(seed=sc.seed)
+    log = run_episode(sc, controllers.create("hold", 2, 2))
+    lost_before = 0
+    for t in range(sc.steps):
+        problem = env.problem
+        assert np.array_equal(observation["robots"], log.robots[t])
+        assert np.array_equal(observation["covariance"], log.covariance[t])
+        observation, reward, terminated, truncated, _ = env.step(np.zeros((2, 2)))
+        lost = int(np.sum(log.failures[:, 0] == t))
+        expected = -problem.evaluate(problem.robots).trace_P.sum() - 7.0 * lost
+        assert reward == pytest.approx(expected, rel=1e-12)
+        lost_before += lost
+        assert terminated == (not log.gamma[t + 1].any())
+        if terminated:
+            break
+        assert truncated == (t == sc.steps - 1)
+    assert lost_before > 0
+
+
+def test_actions_stay_within_the_move_limit():
+    env = mjtrack.gym.TrackingEnv(short(steps=3))
+    observation, _ = env.reset(seed=1)
+    before = observation["robots"]
+    observation, *_ = env.step(np.array([[1.0, 1.0], [-1.0, 0.0]]))
+    moved = np.linalg.norm(observation["robots"] - before, axis=1)
+    assert np.all(moved <= 0.33 + 5e-3) and moved[0] == pytest.approx(0.33, abs=5e-3)
+
+
+def test_the_readme_policy_example_runs(capsys):
+    from conftest import ROOT
+
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("### A policy instead of a controller (Gymnasium)", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code.replace('scenario="paper-exp1"', "scenario=short(steps=5)"), "README",
+                 "exec"), {"short": short})
+    assert capsys.readouterr().out.startswith("return -")
