@@ -8,7 +8,7 @@ import numpy as np
 from filterpy.kalman import predict as kf_predict
 from filterpy.kalman import update as kf_update
 
-from mjtrack.model.sensors import SensorCatalogue
+from mjtrack.model.sensors import SensorCatalogue, measurement_information
 
 
 class TeamKalmanFilter:
@@ -52,8 +52,8 @@ class TeamKalmanFilter:
         if robot_index.size == 0:
             return None, None
         distances = np.linalg.norm(robots[robot_index] - self.mean[j], axis=1)
-        information = self.sensors.w[type_index] * np.exp(-self.sensors.lam[type_index]
-                                                          * distances)
+        information = measurement_information(self.sensors.w[type_index],
+                                              self.sensors.lam[type_index], distances)
         return self.sensors.h[type_index], np.diag(1.0 / information)
 
     def update(self, gamma: np.ndarray, robots: np.ndarray, measurements) -> bool:

@@ -6,7 +6,14 @@
 
 import numpy as np
 
-from mjtrack.model.risk import immunity, immunity_gradient
+from mjtrack.model import sym2
+from mjtrack.model.risk import (
+    immunity,
+    immunity_from_offsets,
+    immunity_gradient_from_offsets,
+    offsets,
+    risk_peak,
+)
 
 RANK_TOLERANCE = 1e-9
 
@@ -26,10 +33,16 @@ def horizon_sum(matrices: np.ndarray, powers: np.ndarray) -> np.ndarray:
     return np.einsum("jkba,...jbc,jkcd->...jad", powers, matrices, powers)
 
 
+def positive_definite(s: np.ndarray) -> np.ndarray:
+    """MODEL.md §7's rank test on symmetric 2×2 components (…×3): smallest eigenvalue
+    > 1e-9·max(1, largest), elementwise."""
+    low, high = sym2.eigenvalues(s)
+    return low > RANK_TOLERANCE * np.maximum(1.0, high)
+
+
 def is_positive_definite(matrix: np.ndarray) -> bool:
-    """MODEL.md §7's rank test: smallest eigenvalue > 1e-9·max(1, largest)."""
-    eigenvalues = np.linalg.eigvalsh(matrix)
-    return bool(eigenvalues[0] > RANK_TOLERANCE * max(1.0, eigenvalues[-1]))
+    """MODEL.md §7's rank test for one p×p matrix."""
+    return bool(positive_definite(sym2.components(matrix)))
 
 
 def observable(type_outer_sum: np.ndarray, powers: np.ndarray) -> bool:
@@ -39,7 +52,7 @@ def observable(type_outer_sum: np.ndarray, powers: np.ndarray) -> bool:
     """
     m = powers.shape[0]
     gramians = horizon_sum(np.broadcast_to(type_outer_sum, (m, *type_outer_sum.shape)), powers)
-    return all(is_positive_definite(g) for g in gramians)
+    return bool(np.all(positive_definite(sym2.components(gramians))))
 
 
 def sog(
@@ -67,23 +80,36 @@ def sog_trace_inverse(
     *,
     gradient: bool = False,
 ):
-    """g(x) = Σ_j Tr(O_j(x)⁻¹), and with ``gradient`` also ∂g/∂x_i (N×p).
+    """g(x) = Σ_j Tr(O_j(x)⁻¹), and with ``gradient`` also ∂g/∂x_i (N×p): see
+    :func:`team_sog_trace_inverse`."""
+    return team_sog_trace_inverse(
+        offsets(x, target_mean), np.log(risk_peak(risk_c, risk_sigma)),
+        sym2.inverse(sym2.components(risk_sigma)), sym2.components(weighted_gram),
+        gradient=gradient)
+
+
+def team_sog_trace_inverse(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
+                           gram: np.ndarray, *, gradient: bool = False):
+    """g(x) = Σ_j Tr(O_j(x)⁻¹), and with ``gradient`` also ∂g/∂x_i (N×p), from the offsets
+    d_ij = x_i − ê_j (N×M×p), log(c_j/(2π√det Σ_j)) (M), Σ_j⁻¹ (M×3) and
+    G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×3), 2×2 matrices as :mod:`~mjtrack.model.sym2`
+    components.
 
     From d(O⁻¹) = −O⁻¹ dO O⁻¹ and ∂π_j/∂x_i = Σ_j⁻¹ (x_i − ê_j):
 
-        ∂g/∂x_i = −Σ_j Tr(O_j⁻² G_ji) · Σ_j⁻¹ (x_i − ê_j),   G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k.
+        ∂g/∂x_i = −Σ_j Tr(O_j⁻² G_ji) · Σ_j⁻¹ (x_i − ê_j).
 
     A Gramian that is not positive definite makes g = +∞ (gradient 0): the caller decides
     what an unobservable step means; nothing here produces NaN.
     """
-    gramians = sog(x, target_mean, risk_c, risk_sigma, weighted_gram)
-    if not all(is_positive_definite(o) for o in gramians):
-        return (np.inf, np.zeros_like(x)) if gradient else np.inf
-    inverse = np.linalg.inv(gramians)
-    g = float(np.trace(inverse, axis1=1, axis2=2).sum())
+    pi = immunity_from_offsets(d, log_peak, sigma_inv)
+    gramians = np.einsum("ij,jic->jc", pi, gram)
+    if not np.all(positive_definite(gramians)):
+        return (np.inf, np.zeros((d.shape[0], d.shape[2]))) if gradient else np.inf
+    inverse = sym2.inverse(gramians)
+    g = float(sym2.trace(inverse).sum())
     if not gradient:
         return g
-    squared = inverse @ inverse
-    coupling = np.einsum("jab,jiba->ij", squared, weighted_gram)
-    grad = -np.einsum("ij,ija->ia", coupling, immunity_gradient(x, target_mean, risk_sigma))
+    coupling = np.einsum("jc,jic->ij", sym2.pairing(sym2.square(inverse)), gram)
+    grad = -np.einsum("ij,ija->ia", coupling, immunity_gradient_from_offsets(d, sigma_inv))
     return g, grad

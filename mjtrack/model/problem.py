@@ -18,17 +18,18 @@ import numpy as np
 
 from mjtrack import validation as v
 from mjtrack.errors import InputError
+from mjtrack.model import sym2
 from mjtrack.model.gramian import (
     horizon_sum,
     observable,
     sog,
-    sog_trace_inverse,
+    team_sog_trace_inverse,
     transition_powers,
 )
 from mjtrack.model.margin import effective_margin, minimal_observable_count, sensing_margin
 from mjtrack.model.risk import risk_peak
 from mjtrack.model.sensors import SensorCatalogue, robot_gram
-from mjtrack.model.tracking import tracking_error
+from mjtrack.model.tracking import team_tracking_error
 
 STEP_FORMAT = "mjtrack-step/1"
 RESULT_FORMAT = "mjtrack-step-result/1"
@@ -195,6 +196,32 @@ class StepProblem:
         return horizon_sum(per_target, self.transition_powers).transpose(1, 0, 2, 3)
 
     @cached_property
+    def _model(self) -> dict:
+        """The x-independent pieces of f_j and g as 2×2 components (:mod:`.sym2`), built once:
+        Γ_il·w_l, λ, h_lᵀh_l, (P_j⁻)⁻¹, log φ_j's peak, Σ_j⁻¹ and G_ji."""
+        return {"gain": self.gamma * self.sensors.w, "lam": self.sensors.lam,
+                "outer": self.sensors.outer_components,
+                "prior": sym2.inverse(sym2.components(self.target_cov)),
+                "log_peak": np.log(risk_peak(self.risk_c, self.risk_sigma)),
+                "sigma_inv": sym2.inverse(sym2.components(self.risk_sigma)),
+                "gram": sym2.components(self.weighted_gram)}
+
+    def _offsets(self, x: np.ndarray) -> np.ndarray:
+        return x[:, None, :] - self.target_mean[None, :, :]
+
+    def _tracking(self, d: np.ndarray, gradient: bool):
+        model = self._model
+        return team_tracking_error(d, model["gain"], model["lam"], model["outer"],
+                                   model["prior"], gradient=gradient)
+
+    def _sog(self, d: np.ndarray, gradient: bool):
+        if not self.observable:
+            return (np.inf, np.zeros((d.shape[0], DIM))) if gradient else np.inf
+        model = self._model
+        return team_sog_trace_inverse(d, model["log_peak"], model["sigma_inv"], model["gram"],
+                                      gradient=gradient)
+
+    @cached_property
     def observable(self) -> bool:
         """Whether the working sensors observe every target (MODEL.md §6)."""
         return observable(robot_gram(self.gamma, self.sensors).sum(axis=0), self.transition_powers)
@@ -219,15 +246,11 @@ class StepProblem:
 
     def tracking_error(self, x: np.ndarray, *, gradient: bool = False):
         """f_j(x) = Tr P_j(x) (and ∂f_j/∂x_i); see :func:`mjtrack.model.tracking.tracking_error`."""
-        return tracking_error(x, self.gamma, self.sensors, self.target_mean,
-                              self.prior_information, gradient=gradient)
+        return self._tracking(self._offsets(x), gradient)
 
     def sog_trace_inverse(self, x: np.ndarray, *, gradient: bool = False):
         """g(x) = Tr(O_Π(x)⁻¹) (and ∂g/∂x_i), +∞ on an unobservable step."""
-        if not self.observable:
-            return (np.inf, np.zeros_like(x)) if gradient else np.inf
-        return sog_trace_inverse(x, self.target_mean, self.risk_c, self.risk_sigma,
-                                 self.weighted_gram, gradient=gradient)
+        return self._sog(self._offsets(x), gradient)
 
     def sog_trace(self, x: np.ndarray) -> float:
         """Tr(O_Π(x)) = Σ_j Tr(O_j(x)), the safety of a configuration in the paper's trade-off
@@ -236,18 +259,21 @@ class StepProblem:
         return float(np.trace(gramians, axis1=1, axis2=2).sum())
 
     def linearise(self, x: np.ndarray) -> Linearisation:
-        f, grad_f = self.tracking_error(x, gradient=True)
-        g, grad_g = self.sog_trace_inverse(x, gradient=True)
+        d = self._offsets(x)
+        f, grad_f = self._tracking(d, True)
+        g, grad_g = self._sog(d, True)
         return Linearisation(f=f, grad_f=grad_f, g=g, grad_g=grad_g)
 
     def move_excess(self, x: np.ndarray) -> np.ndarray:
         """‖x_i − x_i0‖ − d_m per robot (positive where the move limit is broken)."""
-        return np.linalg.norm(x - self.robots, axis=1) - self.params.d_m
+        offset = x - self.robots
+        return np.sqrt(np.einsum("na,na->n", offset, offset)) - self.params.d_m
 
     def spacing_deficit(self, x: np.ndarray) -> np.ndarray:
         """d_n − ‖x_i − x_k‖ per pair i < k (positive where spacing is broken)."""
         i, k = self._pairs
-        return self.params.d_n - np.linalg.norm(x[i] - x[k], axis=1)
+        gap = x[i] - x[k]
+        return self.params.d_n - np.sqrt(np.einsum("pa,pa->p", gap, gap))
 
     def spacing_violation(self, x: np.ndarray) -> float:
         deficit = self.spacing_deficit(x)
@@ -270,8 +296,8 @@ class StepProblem:
         x = np.asarray(x, dtype=float)
         if x.shape != self.robots.shape:
             raise InputError("x", f"must have shape {self.robots.shape}, got {x.shape}")
-        f = self.tracking_error(x)
-        g = self.sog_trace_inverse(x)
+        d = self._offsets(x)
+        f, g = self._tracking(d, False), self._sog(d, False)
         delta1, delta2, objective = self.objective_terms(f, g)
         return Evaluation(
             objective=float(objective),

@@ -1,8 +1,11 @@
 """Heterogeneous, distance-degraded sensors (MODEL.md §1–2)."""
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+from mjtrack.model import sym2
 
 
 @dataclass(frozen=True, eq=False)
@@ -21,10 +24,21 @@ class SensorCatalogue:
     def count(self) -> int:
         return self.h.shape[0]
 
-    @property
+    @cached_property
     def outer(self) -> np.ndarray:
         """h_lᵀ h_l for every type (U×p×p)."""
         return np.einsum("la,lb->lab", self.h, self.h)
+
+    @cached_property
+    def outer_components(self) -> np.ndarray:
+        """h_lᵀ h_l as symmetric 2×2 components (U×3, :mod:`mjtrack.model.sym2`)."""
+        return sym2.components(self.outer)
+
+
+def measurement_information(w, lam, distances):
+    """R⁻¹ = w · exp(−λ · r), the information of one scalar measurement at distance r
+    (MODEL.md §2); the one place this formula is written. Broadcasts."""
+    return w * np.exp(-lam * distances)
 
 
 def information_weights(
@@ -34,7 +48,8 @@ def information_weights(
 
     ``distances`` is r_ij = ‖x_i − ê_j‖ (N×M); the result is N×M×U, zero for absent sensors.
     """
-    return gamma[:, None, :] * sensors.w * np.exp(-sensors.lam * distances[:, :, None])
+    return gamma[:, None, :] * measurement_information(sensors.w, sensors.lam,
+                                                       distances[:, :, None])
 
 
 def robot_gram(gamma: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
@@ -58,7 +73,8 @@ def sample_measurements(
     out = []
     for target in targets:
         distances = np.linalg.norm(robots[robot_index] - target, axis=1)
-        variance = 1.0 / (sensors.w[type_index] * np.exp(-sensors.lam[type_index] * distances))
+        variance = 1.0 / measurement_information(sensors.w[type_index],
+                                                 sensors.lam[type_index], distances)
         clean = sensors.h[type_index] @ target
         out.append(clean + rng.standard_normal(clean.shape) * np.sqrt(variance))
     return out

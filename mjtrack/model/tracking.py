@@ -1,11 +1,15 @@
 """The tracking-error quantity of the program: the posterior the team would get at x (MODEL.md §4).
 
     P_j(x) = ( (P_j⁻)⁻¹ + Σ_i H_ijᵀ R_ij⁻¹(x_i, ê_j⁻) H_ij )⁻¹,     f_j(x) = Tr P_j(x).
+
+2×2 matrices are held as symmetric components (:mod:`mjtrack.model.sym2`): the posterior of
+every target is a few vectorised flops, not M calls of a general inverse.
 """
 
 import numpy as np
 
-from mjtrack.model.sensors import SensorCatalogue, information_weights
+from mjtrack.model import sym2
+from mjtrack.model.sensors import SensorCatalogue, measurement_information
 
 
 def robot_target_geometry(x: np.ndarray, target_mean: np.ndarray):
@@ -15,15 +19,45 @@ def robot_target_geometry(x: np.ndarray, target_mean: np.ndarray):
     exp(−λ r) there, and nothing downstream may divide by r.
     """
     offsets = x[:, None, :] - target_mean[None, :, :]
-    distances = np.sqrt(np.einsum("ija,ija->ij", offsets, offsets))
+    return distances_and_units(offsets)
+
+
+def distances_and_units(offsets: np.ndarray):
+    """r_ij and u_ij (as :func:`robot_target_geometry`) from the offsets x_i − ê_j (N×M×p)."""
+    distances = np.sqrt(offsets[..., 0] * offsets[..., 0] + offsets[..., 1] * offsets[..., 1])
     safe = np.where(distances > 0.0, distances, 1.0)
-    units = np.where(distances[..., None] > 0.0, offsets / safe[..., None], 0.0)
+    units = offsets / safe[..., None]
     return distances, units
 
 
-def team_information(weights: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
-    """Σ_i H_ijᵀ R_ij⁻¹ H_ij = Σ_i Σ_l W_ijl h_lᵀ h_l for every target (M×p×p)."""
-    return np.einsum("ijl,lab->jab", weights, sensors.outer)
+def posterior(distances: np.ndarray, gain: np.ndarray, lam: np.ndarray, outer: np.ndarray,
+              prior: np.ndarray):
+    """P_j(x) as components (M×3) and the information weights W_ijl (N×M×U).
+
+    ``gain`` is Γ_il·w_l (N×U), ``outer`` h_lᵀh_l (U×3) and ``prior`` (P_j⁻)⁻¹ (M×3), all in
+    :mod:`~mjtrack.model.sym2` components; W_ijl = Γ_il·w_l·exp(−λ_l r_ij).
+    """
+    weights = measurement_information(gain[:, None, :], lam, distances[:, :, None])
+    return sym2.inverse(prior + weights.sum(axis=0) @ outer), weights
+
+
+def team_tracking_error(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray,
+                        outer: np.ndarray, prior: np.ndarray, *, gradient: bool = False):
+    """f_j(x) = Tr P_j(x) (M), and with ``gradient`` also ∂f_j/∂x_i (M×N×p), from the offsets
+    x_i − ê_j (N×M×p) and the components of :func:`posterior`.
+
+    From dP = −P dΛ P and ∂W_ijl/∂x_i = −λ_l W_ijl u_ij:
+
+        ∂f_j/∂x_i = Σ_l λ_l · W_ijl · (h_l P_j² h_lᵀ) · u_ij,   h_l P² h_lᵀ = Tr(P² h_lᵀh_l).
+    """
+    distances, units = distances_and_units(offsets)
+    cov, weights = posterior(distances, gain, lam, outer, prior)
+    f = sym2.trace(cov)
+    if not gradient:
+        return f
+    sensitivity = sym2.pairing(sym2.square(cov)) @ outer.T
+    scale = np.einsum("ijl,jl->ji", weights * lam, sensitivity)
+    return f, scale[:, :, None] * units.transpose(1, 0, 2)
 
 
 def posterior_covariance(
@@ -35,8 +69,9 @@ def posterior_covariance(
 ) -> np.ndarray:
     """P_j(x) for every target (M×p×p); ``prior_information`` is (P_j⁻)⁻¹ (M×p×p)."""
     distances, _ = robot_target_geometry(x, target_mean)
-    weights = information_weights(gamma, sensors, distances)
-    return np.linalg.inv(prior_information + team_information(weights, sensors))
+    cov, _ = posterior(distances, gamma * sensors.w, sensors.lam, sensors.outer_components,
+                       sym2.components(prior_information))
+    return sym2.matrix(cov)
 
 
 def tracking_error(
@@ -48,19 +83,8 @@ def tracking_error(
     *,
     gradient: bool = False,
 ):
-    """f_j(x) = Tr P_j(x) (M), and with ``gradient`` also ∂f_j/∂x_i (M×N×p).
-
-    From dP = −P dΛ P and ∂W_ijl/∂x_i = −λ_l W_ijl u_ij:
-
-        ∂f_j/∂x_i = Σ_l λ_l · W_ijl · (h_l P_j² h_lᵀ) · u_ij.
-    """
-    distances, units = robot_target_geometry(x, target_mean)
-    weights = information_weights(gamma, sensors, distances)
-    posterior = np.linalg.inv(prior_information + team_information(weights, sensors))
-    f = np.trace(posterior, axis1=1, axis2=2)
-    if not gradient:
-        return f
-    squared = posterior @ posterior
-    sensitivity = np.einsum("la,jab,lb->jl", sensors.h, squared, sensors.h)
-    scale = np.einsum("ijl,l,jl->ji", weights, sensors.lam, sensitivity)
-    return f, scale[:, :, None] * units.transpose(1, 0, 2)
+    """f_j(x) = Tr P_j(x) (M), and with ``gradient`` also ∂f_j/∂x_i (M×N×p): see
+    :func:`team_tracking_error`."""
+    return team_tracking_error(x[:, None, :] - target_mean[None, :, :], gamma * sensors.w,
+                               sensors.lam, sensors.outer_components,
+                               sym2.components(prior_information), gradient=gradient)
