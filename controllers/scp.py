@@ -9,14 +9,23 @@ re-solves once when the radial projection breaks spacing.
 
 Tie-break (MODEL.md §8 allows one): ε·‖x − x0‖² with ε = ``tie_break``, so that among equally
 good x the robots move least. It enters the merit but never the reported objective.
+
+An answer depends on its problem alone: the iterations start from the best by merit of x0,
+``problem.x_start`` (when given) and the steepest-descent point; OSQP is set up afresh each
+step. :meth:`SCPController.warm_start` says which start the controller's memory of the
+previous step suggests, for the simulator to write into the problem as ``x_start``.
 """
 
 import numpy as np
 
 from mjtrack.model.problem import StepProblem
 
-from .base import Controller, Solution, project_to_move_limit
+from .base import Controller, Solution, hold_position, project_to_move_limit
 from .subproblem import INFINITY, CvxpySubproblem, Layout, OsqpSubproblem, QPData
+
+LARGEST_COORDINATE = 1e12
+"""Beyond this, positions and distances lose the precision the program needs (a 0.33 m move
+at 1e16 m is below one ulp): such a problem gets x0 and ``solver_error``."""
 
 
 class SCPController(Controller):
@@ -40,6 +49,14 @@ class SCPController(Controller):
     def reset(self) -> None:
         self._previous = None
 
+    def warm_start(self, problem: StepProblem) -> np.ndarray | None:
+        """The start the previous step suggests: its move repeated from this x0, pulled onto
+        the move disc; None before a first step or for another team size."""
+        if self._previous is None or self._previous[0].shape != problem.robots.shape:
+            return None
+        x0, x = self._previous
+        return project_to_move_limit(problem, problem.robots + (x - x0))
+
     # --- the exact merit and the QP model of it --------------------------------------
 
     def _penalty(self, problem: StepProblem) -> float:
@@ -52,15 +69,17 @@ class SCPController(Controller):
         g = problem.sog_trace_inverse(x) if problem.has_risk_constraint else 0.0
         _, _, objective = problem.objective_terms(f, g)
         offset = x - problem.robots
-        return (objective + self.tie_break * float(np.sum(offset * offset))
+        return (objective + self.tie_break * float(np.einsum("na,na->", offset, offset))
                 + nu * problem.spacing_violation(x))
 
-    def _objective_gradient(self, problem: StepProblem, lin, delta1, delta2) -> np.ndarray:
+    def _objective_gradient(self, problem: StepProblem, lin) -> np.ndarray:
         """∂/∂x of k1 + k2 where slacks are positive (N×p): the direction each robot wants."""
-        active = delta1 > 0
-        grad = problem.params.w1 * problem.delta_eff * lin.grad_f[active].sum(axis=0)
-        if problem.has_risk_constraint and delta2 > 0:
-            grad = grad + 2.0 * problem.params.w2 / problem.delta_eff * delta2 * lin.grad_g
+        params = problem.params
+        active = lin.f > np.asarray(params.rho1)
+        grad = params.w1 * problem.delta_eff * lin.grad_f[active].sum(axis=0)
+        if problem.has_risk_constraint and lin.g > params.rho2:
+            grad = grad + (2.0 * params.w2 / problem.delta_eff * (lin.g - params.rho2)
+                           * lin.grad_g)
         return grad
 
     # --- one step ----------------------------------------------------------------------
@@ -70,48 +89,63 @@ class SCPController(Controller):
         if key not in self._subproblems:
             layout = Layout(self.n_robots, self.n_targets, problem.has_risk_constraint, pairs)
             cls = OsqpSubproblem if self.backend == "osqp" else CvxpySubproblem
-            self._subproblems = {key: cls(layout)}
-        return self._subproblems[key]
+            if len(self._subproblems) >= 8:
+                self._subproblems.pop(next(iter(self._subproblems)))
+            self._subproblems[key] = cls(layout)
+        qp = self._subproblems[key]
+        qp.reset()
+        return qp
 
-    def _screened_pairs(self, problem: StepProblem) -> np.ndarray:
+    def _screened_pairs(self, problem: StepProblem, reach: float) -> np.ndarray:
         """Pairs that can come within d_n this step (all others cannot break spacing)."""
         i, k = problem.pairs
-        gap = np.linalg.norm(problem.robots[i] - problem.robots[k], axis=1)
-        close = gap < problem.params.d_n + 2.0 * problem.params.d_m + 1e-9
+        gap = problem.robots[i] - problem.robots[k]
+        close = np.sqrt(np.einsum("pa,pa->p", gap, gap)) < problem.params.d_n + 2.0 * reach + 1e-9
         return np.stack([i[close], k[close]], axis=1).astype(np.int64).reshape(-1, 2)
 
-    def _start(self, problem: StepProblem, nu: float) -> np.ndarray:
-        """The best by merit of x0, the previous step's move repeated (a warm start) and the
-        steepest-descent point on the move disc."""
+    def _reach(self, problem: StepProblem) -> float:
+        """The move radius that can matter: d_m, capped where the robots could reach past
+        every target and every other robot with room to spare (a looser limit than that
+        changes nothing a step can gain, and 1e300 would overflow the QP)."""
+        points = np.vstack([problem.robots, problem.target_mean])
+        span = float(np.max(points.max(axis=0) - points.min(axis=0)))
+        sigma = float(np.sqrt(np.max(np.linalg.eigvalsh(problem.risk_sigma))))
+        cap = 2.0 * span + problem.n_robots * problem.params.d_n + 20.0 * sigma + 100.0
+        return min(problem.params.d_m, cap)
+
+    def _start(self, problem: StepProblem, reach: float, nu: float):
+        """The best by merit of x0, ``problem.x_start`` (a warm start) and the
+        steepest-descent point on the move disc; its merit, and x0's linearisation."""
         x0 = problem.robots
         candidates = [x0]
-        if self._previous is not None and self._previous[0].shape == x0.shape:
-            candidates.append(project_to_move_limit(problem, x0 + self._previous[1]
-                                                    - self._previous[0]))
+        if problem.x_start is not None:
+            candidates.append(project_to_move_limit(problem, np.array(problem.x_start)))
         lin = problem.linearise(x0)
-        delta1, delta2, _ = problem.objective_terms(lin.f, lin.g if np.isfinite(lin.g) else 0.0)
-        grad = self._objective_gradient(problem, lin, delta1, delta2)
-        norm = np.linalg.norm(grad, axis=1, keepdims=True)
-        steepest = x0 - problem.params.d_m * grad / np.where(norm > 0, norm, 1.0)
+        grad = self._objective_gradient(problem, lin)
+        norm = np.sqrt(np.einsum("na,na->n", grad, grad))[:, None]
+        steepest = x0 - reach * grad / np.where(norm > 0, norm, 1.0)
         candidates.append(project_to_move_limit(problem, steepest))
         merits = [self._merit(problem, c, nu) for c in candidates]
-        return candidates[int(np.argmin(merits))].copy()
+        best = int(np.argmin(merits))
+        return candidates[best].copy(), merits[best], lin if best == 0 else None
 
-    def _qp_data(self, problem, x, lin, pairs, mu, trust, nu, normals_at=None) -> QPData:
+    def _qp_data(self, problem, x, lin, pairs, mu, trust, nu, reach,
+                 normals_at=None) -> QPData:
         params = problem.params
         x0 = problem.robots
         offset = x - x0
-        radius = np.linalg.norm(offset, axis=1)
+        radius = np.sqrt(np.einsum("na,na->n", offset, offset))
         on = radius > 1e-9
-        unit = np.where(on[:, None], offset / np.where(on, radius, 1.0)[:, None], 0.0)
-        curvature = np.where(on, mu / np.where(on, radius, 1.0), 0.0)
+        safe = np.where(on, radius, 1.0)
+        unit = np.where(on[:, None], offset / safe[:, None], 0.0)
+        curvature = np.where(on, mu / safe, 0.0)
         hessian = (curvature[:, None, None] * (np.eye(2) - unit[:, :, None] * unit[:, None, :])
                    + 2.0 * self.tie_break * np.eye(2))
 
         if len(pairs):
             base = x if normals_at is None else normals_at
             separation = base[pairs[:, 0]] - base[pairs[:, 1]]
-            length = np.linalg.norm(separation, axis=1)
+            length = np.sqrt(np.einsum("pa,pa->p", separation, separation))
             normal = np.where(length[:, None] > 1e-12,
                               separation / np.maximum(length, 1e-12)[:, None], [1.0, 0.0])
             current = np.einsum("pa,pa->p", normal, x[pairs[:, 0]] - x[pairs[:, 1]])
@@ -119,8 +153,8 @@ class SCPController(Controller):
         else:
             normal, spacing_rhs = np.zeros((0, 2)), np.zeros(0)
 
-        lower = np.maximum(-trust, -params.d_m - offset).ravel()
-        upper = np.minimum(trust, params.d_m - offset).ravel()
+        lower = np.maximum(-trust, -reach - offset).ravel()
+        upper = np.minimum(trust, reach - offset).ravel()
         risk = problem.has_risk_constraint
         return QPData(
             hessian=hessian,
@@ -132,72 +166,103 @@ class SCPController(Controller):
             grad_g=lin.grad_g.ravel() if risk else None,
             rhs_g=params.rho2 - lin.g if risk else 0.0,
             move_normal=unit,
-            move_rhs=np.where(on, params.d_m - radius, INFINITY),
+            move_rhs=np.where(on, reach - radius, INFINITY),
             spacing_normal=normal, spacing_rhs=spacing_rhs, spacing_cost=nu,
             dx_lower=lower, dx_upper=upper)
 
-    def _model_merit(self, problem, data: QPData, pairs: np.ndarray, dx: np.ndarray,
-                     nu: float, lin_f, lin_g, offset) -> float:
-        """The QP's own model of the merit at step dx (dx = 0: the merit at x)."""
+    def _predicted_decrease(self, problem, data: QPData, pairs, dx, nu, lin_f, lin_g,
+                            offset) -> float:
+        """m(0) − m(dx) for the QP's own model m of the merit (its Hessian less the tie-break,
+        plus the exact tie-break)."""
         params = problem.params
         step = dx.reshape(-1, 2)
-        f = lin_f + data.grad_f @ dx
-        value = params.w1 * problem.delta_eff * float(np.maximum(0.0, f - params.rho1).sum())
+        rho1 = np.asarray(params.rho1)
+        f_new = lin_f + data.grad_f @ dx
+        value = params.w1 * problem.delta_eff * float(
+            np.maximum(0.0, lin_f - rho1).sum() - np.maximum(0.0, f_new - rho1).sum())
         if data.grad_g is not None:
-            g = lin_g + data.grad_g @ dx
-            value += params.w2 / problem.delta_eff * max(0.0, g - params.rho2) ** 2
+            g_new = lin_g + data.grad_g @ dx
+            value += params.w2 / problem.delta_eff * (max(0.0, lin_g - params.rho2) ** 2
+                                                      - max(0.0, g_new - params.rho2) ** 2)
         if len(data.spacing_rhs):
             i, k = pairs[:, 0], pairs[:, 1]
             lhs = np.einsum("pa,pa->p", data.spacing_normal, step[i] - step[k])
-            value += nu * max(0.0, float(np.max(data.spacing_rhs - lhs)))
-        curvature = np.einsum("na,nab,nb->", step, data.hessian - 2 * self.tie_break * np.eye(2),
-                              step)
+            value += nu * (max(0.0, float(np.max(data.spacing_rhs)))
+                           - max(0.0, float(np.max(data.spacing_rhs - lhs))))
+        curvature = (np.einsum("na,nab,nb->", step, data.hessian, step)
+                     - 2.0 * self.tie_break * float(np.einsum("na,na->", step, step)))
         moved = offset + step
-        return value + 0.5 * curvature + self.tie_break * float(np.sum(moved * moved))
+        tie = self.tie_break * float(np.einsum("na,na->", offset, offset)
+                                     - np.einsum("na,na->", moved, moved))
+        return value - 0.5 * curvature + tie
+
+    def _sane(self, problem: StepProblem) -> bool:
+        """Whether the problem's numbers leave the program the precision it needs."""
+        scale = max(float(np.max(np.abs(problem.robots))),
+                    float(np.max(np.abs(problem.target_mean))), problem.params.d_n)
+        return scale <= LARGEST_COORDINATE
 
     def solve(self, problem: StepProblem) -> Solution:
+        if not self._sane(problem):
+            return Solution(x=hold_position(problem), solver_error=True,
+                            diagnostics={"error": "coordinates or d_n beyond "
+                                                  f"{LARGEST_COORDINATE:g}"})
+        x, solution = self._iterate(problem)
+        self._previous = (problem.robots.copy(), x.copy())
+        return solution
+
+    def _iterate(self, problem: StepProblem):
         nu = self._penalty(problem)
-        pairs = self._screened_pairs(problem)
+        reach = self._reach(problem)
+        pairs = self._screened_pairs(problem, reach)
         qp = self._subproblem(problem, pairs)
         osqp_before = getattr(qp, "osqp_time_s", 0.0)
 
-        x = self._start(problem, nu)
-        merit = self._merit(problem, x, nu)
-        trust = problem.params.d_m
+        x, merit, lin = self._start(problem, reach, nu)
+        if not np.isfinite(merit):
+            return hold_position(problem), Solution(
+                x=hold_position(problem), solver_error=True,
+                diagnostics={"error": "the merit is not finite at the start"})
+        trust = reach
         mu = np.zeros(self.n_robots)
         solver_error = False
+        failures = 0
         converged = False
+        stalled = False
         iterations = 0
         qp_solves = 0
         for iteration in range(1, self.max_iterations + 1):
             iterations = iteration
-            lin = problem.linearise(x)
+            if lin is None:
+                lin = problem.linearise(x)
             lin_g = lin.g if problem.has_risk_constraint else 0.0
+            offset = x - problem.robots
             if not np.any(mu):
-                delta1, delta2, _ = problem.objective_terms(lin.f, lin_g)
-                grad = self._objective_gradient(problem, lin, delta1, delta2)
-                offset = x - problem.robots
-                radius = np.linalg.norm(offset, axis=1)
+                grad = self._objective_gradient(problem, lin)
+                radius = np.sqrt(np.einsum("na,na->n", offset, offset))
                 unit = offset / np.maximum(radius, 1e-12)[:, None]
                 mu = np.maximum(0.0, -np.einsum("na,na->n", unit, grad))
-            data = self._qp_data(problem, x, lin, pairs, mu, trust, nu)
+            data = self._qp_data(problem, x, lin, pairs, mu, trust, nu, reach)
             solution = qp.solve(data)
             qp_solves += 1
             if not solution.ok:
-                solver_error = True
-                break
-            offset = x - problem.robots
-            predicted = (self._model_merit(problem, data, pairs, np.zeros_like(solution.dx), nu,
-                                           lin.f, lin_g, offset)
-                         - self._model_merit(problem, data, pairs, solution.dx, nu, lin.f,
-                                             lin_g, offset))
+                # The QP is feasible by construction (elastic spacing), so a failure is OSQP's
+                # (a false infeasibility alarm, say): rebuilt, on a smaller trust region.
+                failures += 1
+                if failures >= 3:
+                    solver_error = True
+                    break
+                trust *= 0.25
+                continue
+            predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu, lin.f,
+                                                 lin_g, offset)
             if predicted <= self.tolerance * max(1.0, abs(merit)):
                 converged = True
                 break
             trial = project_to_move_limit(problem, x + solution.dx.reshape(-1, 2))
             if (len(pairs) and problem.spacing_violation(trial)
                     > max(problem.spacing_violation(x), 1e-12)):
-                corrected = qp.solve(self._qp_data(problem, x, lin, pairs, mu, trust, nu,
+                corrected = qp.solve(self._qp_data(problem, x, lin, pairs, mu, trust, nu, reach,
                                                    normals_at=trial))
                 qp_solves += 1
                 if corrected.ok:
@@ -209,20 +274,22 @@ class SCPController(Controller):
             ratio = (merit - trial_merit) / predicted
             step_length = float(np.max(np.abs(trial - x)))
             if ratio >= 0.1:
-                x, merit = trial, trial_merit
+                x, merit, lin = trial, trial_merit, None
                 mu = solution.move_duals
                 if ratio > 0.75 and step_length >= 0.5 * trust:
-                    trust = min(2.0 * trust, 2.0 * problem.params.d_m)
+                    trust = min(2.0 * trust, 2.0 * reach)
+                if step_length < 1e-10:
+                    converged = True
+                    break
             else:
                 trust = 0.25 * min(trust, max(step_length, 1e-3 * trust))
-            if trust < 1e-10 or (ratio >= 0.1 and step_length < 1e-10):
-                converged = True
-                break
+                if trust < 1e-10:
+                    stalled = True  # a collapsed trust region: no step the model trusts
+                    break
 
-        self._previous = (problem.robots.copy(), x.copy())
-        return Solution(
+        return x, Solution(
             x=x, iterations=iterations, solver_error=solver_error,
-            max_iterations=not converged and not solver_error,
+            max_iterations=(stalled or not converged) and not solver_error,
             diagnostics={"qp_solves": qp_solves,
                          "osqp_time_s": getattr(qp, "osqp_time_s", 0.0) - osqp_before,
                          "screened_pairs": int(len(pairs))})

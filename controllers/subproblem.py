@@ -76,17 +76,30 @@ class Layout:
 
 
 class OsqpSubproblem:
-    """The QP on one ``osqp.OSQP`` object, set up once; each solve updates q, l, u and the
-    values of P and A in place (same sparsity) and warm-starts from the last solution."""
+    """The QP on one ``osqp.OSQP`` object. :meth:`reset` starts a new SCP step: the next
+    solve sets OSQP up afresh (its scaling, ρ and warm start come from this step's data
+    alone, so that an answer never depends on the problems solved before it); the later solves
+    of the step update q, l, u and the values of P and A in place (same sparsity) and
+    warm-start from the previous iterate's solution. A failed set-up or update is rebuilt."""
 
-    SETTINGS = dict(verbose=False, polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=4000,
-                    sigma=1e-4, warm_starting=True, polish_refine_iter=5)
+    SETTINGS = dict(verbose=False, polishing=True, polish_refine_iter=5, eps_abs=1e-6,
+                    eps_rel=1e-6, max_iter=4000, sigma=1e-4, adaptive_rho=True,
+                    adaptive_rho_interval=25, warm_starting=True)
+    """A fixed ρ-adaptation interval: OSQP's default, 0, times its own set-up, so that two solves
+    of one QP could differ. Polishing makes each step the exact vertex the LP part has, which
+    the SCP needs to converge in few iterations."""
+    LARGEST = 1e15
+    """Data beyond this magnitude (a step file with coordinates near 1e300, say) is not
+    handed to OSQP, which would overflow or print; the solve reports failure instead."""
 
     def __init__(self, layout: Layout):
         self.layout = layout
         self._build_patterns()
         self.solver = None
         self.osqp_time_s = 0.0
+
+    def reset(self) -> None:
+        self.solver = None
 
     def _build_patterns(self) -> None:
         L = self.layout
@@ -158,27 +171,50 @@ class OsqpSubproblem:
 
     def solve(self, data: QPData) -> QPSolution:
         p_values, q, a_values, lower, upper = self._values(data)
-        if self.solver is None:
-            self.solver = osqp.OSQP()
-            p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
-            a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
-            self.solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
-        else:
-            self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
-        result = self.solver.solve(raise_error=False)
+        L = self.layout
+        failed = QPSolution(dx=np.zeros(L.nx), move_duals=np.zeros(L.n), ok=False,
+                            status="data out of range", solve_time_s=0.0)
+        if not all(_sane(v, self.LARGEST) for v in (p_values, q, a_values)) or not (
+                _sane(lower, INFINITY) and _sane(upper, INFINITY)):
+            self.solver = None
+            return failed
+        try:
+            if self.solver is None:
+                solver = osqp.OSQP()
+                p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
+                a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
+                solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
+                self.solver = solver
+            else:
+                self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
+            result = self.solver.solve(raise_error=False)
+        except (ValueError, osqp.OSQPException) as error:
+            self.solver = None
+            return QPSolution(dx=failed.dx, move_duals=failed.move_duals, ok=False,
+                              status=f"OSQP: {error}", solve_time_s=0.0)
         info = result.info
-        self.osqp_time_s += info.run_time
         status = str(info.status)
+        if status == "interrupted":
+            # OSQP catches SIGINT during its iterations and returns; the user asked to stop.
+            self.solver = None
+            raise KeyboardInterrupt
+        self.osqp_time_s += info.run_time
         # An unfinished solve still gives a usable trial step: the SCP judges every step by the
         # exact merit, so only a non-answer (infeasible, non-convex, NaN) is a failure.
-        ok = (info.status in ("solved", "solved inaccurate", "maximum iterations reached")
-              and bool(np.all(np.isfinite(result.x))))
-        L = self.layout
-        dx = np.array(result.x[: L.nx]) if ok else np.zeros(L.nx)
-        duals = (np.maximum(0.0, result.y[L.row_move: L.row_move + L.n]) if ok
-                 else np.zeros(L.n))
-        return QPSolution(dx=dx, move_duals=duals, ok=bool(ok), status=status,
-                          solve_time_s=info.run_time)
+        ok = (status in ("solved", "solved inaccurate", "maximum iterations reached")
+              and bool(np.all(np.isfinite(result.x))) and bool(np.all(np.isfinite(result.y))))
+        if not ok:
+            self.solver = None
+            return QPSolution(dx=failed.dx, move_duals=failed.move_duals, ok=False,
+                              status=status, solve_time_s=info.run_time)
+        return QPSolution(dx=np.array(result.x[: L.nx]),
+                          move_duals=np.maximum(0.0, result.y[L.row_move: L.row_move + L.n]),
+                          ok=True, status=status, solve_time_s=info.run_time)
+
+
+def _sane(values: np.ndarray, largest: float) -> bool:
+    """Finite and within ±largest (NaN fails both tests)."""
+    return bool(np.all(np.abs(values) <= largest))
 
 
 def _csc_permutation(rows, cols, shape):
@@ -236,6 +272,9 @@ class CvxpySubproblem:
         if not self.problem.is_dpp():
             raise AssertionError("the SCP subproblem must be DPP")
 
+    def reset(self) -> None:
+        """Start a new SCP step (nothing to forget: each solve stands alone)."""
+
     def solve(self, data: QPData) -> QPSolution:
         L = self.layout
         root = np.zeros((L.nx, L.nx))
@@ -259,7 +298,7 @@ class CvxpySubproblem:
         }
         for name, value in values.items():
             self.par[name].value = value
-        self.problem.solve(solver=self.solver, warm_start=True)
+        self.problem.solve(solver=self.solver)
         ok = self.problem.status in ("optimal", "optimal_inaccurate")
         duals = np.maximum(0.0, self.problem.constraints[1].dual_value) if ok else np.zeros(L.n)
         return QPSolution(dx=np.array(self.dx.value) if ok else np.zeros(L.nx),

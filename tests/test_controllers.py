@@ -104,11 +104,12 @@ def test_scp_matches_a_dense_search_over_the_distance(start, risk_aware, w2):
 
 def _layout_and_data(rng, problem):
     controller = SCPController(problem.n_robots, problem.n_targets)
-    pairs = controller._screened_pairs(problem)
+    reach = problem.params.d_m
+    pairs = controller._screened_pairs(problem, reach)
     x = problem.robots + rng.uniform(-0.1, 0.1, problem.robots.shape)
     lin = problem.linearise(x)
     mu = rng.uniform(0, 1, problem.n_robots)
-    data = controller._qp_data(problem, x, lin, pairs, mu, 0.3, 50.0)
+    data = controller._qp_data(problem, x, lin, pairs, mu, 0.3, 50.0, reach)
     # strongly convex, so that the QP's solution is unique and two solvers must agree on it
     data.hessian = data.hessian + 0.5 * np.eye(2)
     return sp.Layout(problem.n_robots, problem.n_targets, problem.has_risk_constraint,
