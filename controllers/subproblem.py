@@ -259,8 +259,9 @@ class CvxpySubproblem:
             "hi": cp.Parameter(L.nx),
         }
         objective = (0.5 * cp.sum_squares(P["root"] @ self.dx) + P["q_dx"] @ self.dx
-                     + P["c1"] * cp.sum(self.d1) + P["c2"] * cp.sum_squares(self.d2)
-                     + P["nu"] * self.sigma)
+                     + P["c1"] * cp.sum(self.d1) + P["nu"] * self.sigma)
+        if L.r:
+            objective = objective + P["c2"] * cp.sum_squares(self.d2)
         constraints = [P["grad_f"] @ self.dx - self.d1 <= P["rhs_f"],
                        P["move"] @ self.dx <= P["move_rhs"],
                        P["lo"] <= self.dx, self.dx <= P["hi"]]

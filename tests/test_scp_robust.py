@@ -1,0 +1,182 @@
+"""The scp controller on the problems episodes pose, on extreme input, and as a pure function
+of its input (issues 10–12)."""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import osqp
+import pytest
+from mjtrack.controllers import subproblem as sp
+from mjtrack.controllers.scp import SCPController
+
+from mjtrack import controllers
+from mjtrack.model.problem import StepProblem
+
+EPISODE_STEPS = sorted((Path(__file__).parent / "data" / "episode-steps").glob("*.json"))
+PAPER_STEP = Path(__file__).parent / "data" / "paper-exp1-step0.json"
+
+try:
+    import pydrake  # noqa: F401
+
+    HAVE_DRAKE = True
+except ImportError:
+    HAVE_DRAKE = False
+
+
+def scp_for(problem, **options):
+    return SCPController(problem.n_robots, problem.n_targets, **options)
+
+
+def relative_gap(a: float, b: float) -> float:
+    return abs(a - b) / max(1.0, abs(b))
+
+
+def test_episode_step_files_cover_every_class():
+    names = [path.name for path in EPISODE_STEPS]
+    for kind in ("paper-exp1-risk", "paper-exp1-norisk", "paper-exp2-risk", "paper-exp2-norisk"):
+        assert any(name.startswith(kind) for name in names)
+
+
+@pytest.mark.parametrize("path", EPISODE_STEPS, ids=lambda p: p.stem)
+def test_scp_agrees_with_the_cvxpy_reference_on_episode_steps(path):
+    problem = StepProblem.load(path)
+    fast = scp_for(problem).plan(problem)
+    reference = scp_for(problem, backend="cvxpy").plan(problem)
+    assert fast.status == reference.status
+    assert relative_gap(fast.evaluation.objective, reference.evaluation.objective) <= 1e-6
+
+
+@pytest.mark.skipif(not HAVE_DRAKE, reason="pydrake not installed")
+@pytest.mark.parametrize("path", EPISODE_STEPS, ids=lambda p: p.stem)
+def test_scp_agrees_with_snopt_on_episode_steps(path):
+    problem = StepProblem.load(path)
+    scp = scp_for(problem).plan(problem)
+    snopt = controllers.create("snopt", problem.n_robots, problem.n_targets).plan(problem)
+    assert relative_gap(scp.evaluation.objective, snopt.evaluation.objective) <= 1e-6
+    assert scp.evaluation.max_violation <= 1e-9
+
+
+def test_an_answer_does_not_depend_on_the_problems_solved_before():
+    first, second = (StepProblem.load(p) for p in EPISODE_STEPS[3:5])
+    alone = scp_for(second).plan(second)
+    controller = scp_for(first)
+    controller.plan(first)
+    after = controller.plan(second)
+    assert np.array_equal(alone.x, after.x)
+
+
+def test_a_written_warm_start_reproduces_the_answer_of_a_controller_with_memory():
+    problem = StepProblem.load(EPISODE_STEPS[3])
+    controller = scp_for(problem)
+    assert controller.warm_start(problem) is None
+    moved = controller.plan(problem).x
+    following = problem.with_robots(moved)
+    start = controller.warm_start(following)
+    assert start is not None and np.all(following.move_excess(start) <= 1e-9)
+    with_start = replace(following, x_start=start)
+    remembered = controller.plan(with_start)
+    fresh = scp_for(problem).plan(StepProblem.from_dict(json.loads(
+        json.dumps(with_start.to_dict()))))
+    assert np.array_equal(remembered.x, fresh.x)
+
+
+def test_a_collapsed_trust_region_is_a_stall_not_an_optimum(monkeypatch):
+    problem = StepProblem.load(PAPER_STEP)
+    # every step the QP proposes then looks far worse than predicted: the trust region shrinks
+    monkeypatch.setattr(SCPController, "_predicted_decrease", lambda self, *args: 1e9)
+    result = scp_for(problem).plan(problem)
+    assert result.status == "max_iterations"
+    assert problem.max_violation(result.x) <= 1e-9
+
+
+def test_an_osqp_failure_does_not_poison_the_next_problem(monkeypatch):
+    problem = StepProblem.load(EPISODE_STEPS[3])
+    clean = scp_for(problem).plan(problem)
+    controller = scp_for(problem)
+    real_solve = osqp.OSQP.solve
+
+    def failing(self, *args, **kwargs):
+        raise osqp.OSQPException("injected")
+
+    monkeypatch.setattr(osqp.OSQP, "solve", failing)
+    broken = controller.plan(problem)
+    assert broken.status == "solver_error"
+    assert problem.max_violation(broken.x) <= 1e-9
+    monkeypatch.setattr(osqp.OSQP, "solve", real_solve)
+    assert np.array_equal(controller.plan(problem).x, clean.x)
+
+
+def test_osqp_interrupted_becomes_keyboard_interrupt(monkeypatch):
+    problem = StepProblem.load(PAPER_STEP)
+    real_solve = osqp.OSQP.solve
+
+    def interrupted(self, *args, **kwargs):
+        result = real_solve(self, *args, **kwargs)
+
+        class Info:
+            status = "interrupted"
+            run_time = 0.0
+
+        result.info = Info()
+        return result
+
+    monkeypatch.setattr(osqp.OSQP, "solve", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        scp_for(problem).plan(problem)
+
+
+def paper_dict():
+    return json.loads(PAPER_STEP.read_text())
+
+
+def extreme_problems():
+    d_n = paper_dict()
+    d_n["params"]["d_n"] = 1e300
+    far = paper_dict()
+    far["robots"] = [[1e300, -1e300], [-1e300, 1e300]]
+    far["targets"]["mean"] = [[1e300, 0.0], [0.0, 1e300]]
+    huge_c = paper_dict()
+    huge_c["risk"] = {"c": [1e200, 1e200], "sigma": [[[1e200, 0], [0, 1e200]]] * 2}
+    d_m = paper_dict()
+    d_m["params"]["d_m"] = 1e300
+    return {"d_n": d_n, "far": far, "huge_c": huge_c, "d_m": d_m}
+
+
+@pytest.mark.parametrize("case", sorted(extreme_problems()))
+def test_extreme_but_valid_problems_get_an_honest_admissible_answer(case, capfd):
+    problem = StepProblem.from_dict(extreme_problems()[case])
+    result = scp_for(problem).plan(problem)
+    assert capfd.readouterr().out == ""
+    assert np.all(np.isfinite(result.x))
+    assert np.all(problem.move_excess(result.x) <= 1e-9 * max(1.0, problem.params.d_m))
+    if result.status == "optimal":
+        assert np.isfinite(result.evaluation.objective)
+    if not np.isfinite(result.evaluation.objective):
+        assert result.status == "solver_error"
+
+
+def test_a_looser_move_limit_is_never_worse():
+    objectives = {}
+    for d_m in (0.33, 10.0, 1e300):
+        data = paper_dict()
+        data["params"]["d_m"] = d_m
+        problem = StepProblem.from_dict(data)
+        result = scp_for(problem).plan(problem)
+        assert result.status == "optimal"
+        objectives[d_m] = result.evaluation.objective
+    assert objectives[10.0] <= objectives[0.33] + 1e-9
+    assert objectives[1e300] <= objectives[10.0] + 1e-6 * max(1.0, objectives[10.0])
+
+
+def test_subproblem_refuses_data_out_of_range():
+    problem = StepProblem.load(PAPER_STEP)
+    controller = scp_for(problem)
+    reach = problem.params.d_m
+    pairs = controller._screened_pairs(problem, reach)
+    data = controller._qp_data(problem, problem.robots, problem.linearise(problem.robots),
+                               pairs, np.zeros(2), reach, 1e3, reach)
+    data.rhs_f = np.full_like(data.rhs_f, np.nan)
+    layout = sp.Layout(2, 2, problem.has_risk_constraint, pairs)
+    assert not sp.OsqpSubproblem(layout).solve(data).ok
