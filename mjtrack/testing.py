@@ -298,6 +298,9 @@ def _same(a, b) -> bool:
     if isinstance(a, tuple | list):
         return (type(a) is type(b) and len(a) == len(b)
                 and all(_same(p, q) for p, q in zip(a, b, strict=True)))
+    if isinstance(a, dict):
+        return (type(a) is type(b) and a.keys() == b.keys()
+                and all(_same(a[key], b[key]) for key in a))
     if hasattr(a, "__dataclass_fields__"):
         return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
                                           for f in fields(a))

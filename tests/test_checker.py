@@ -58,17 +58,9 @@ def test_hold_conforms_and_reports_what_it_saw():
     assert str(report).startswith("hold: 6 problems, 24 answers, all conform")
 
 
-def test_scp_conforms_and_never_does_worse_than_holding():
-    # atol: scp's OSQP object keeps state (warm start, adapted ρ) from one plan() to the next,
-    # so the same instance answers the same problem up to ~1e-3 apart; see the xfail below.
-    report = check_controller(SCPController, require_descent=True, atol=1e-2)
+def test_scp_conforms_bit_for_bit_and_never_does_worse_than_holding():
+    report = check_controller(SCPController, require_descent=True)
     assert report.statuses["optimal"] == 12
-
-
-@pytest.mark.xfail(strict=True, raises=ControllerCheckError,
-                   reason="issue 11: scp's answer depends on what the instance solved before")
-def test_scp_gives_the_same_answer_twice_bit_for_bit():
-    check_controller(SCPController, require_descent=True)
 
 
 @pytest.mark.skipif(not HAVE_SNOPT, reason="pydrake's SNOPT is not available")
@@ -78,8 +70,7 @@ def test_snopt_conforms():
 
 def test_problems_and_options_can_be_given():
     problem = random_problem(np.random.default_rng(3), 2, 1)
-    report = check_controller(SCPController, problems=[problem], options={"max_iterations": 5},
-                              atol=1e-2)
+    report = check_controller(SCPController, problems=[problem], options={"max_iterations": 5})
     assert (report.problems, report.answers) == (1, 4)
 
 
