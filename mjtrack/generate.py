@@ -39,12 +39,15 @@ def random_problem(
     delta: float | None = None,
     close_start: bool = False,
     spread: float = 6.0,
+    rho3: float | None = None,
+    w3: float | None = None,
+    failure_scale: float = 1.0,
 ) -> StepProblem:
     """One step problem with N robots and M targets, drawn from ``rng``.
 
     ``paper`` picks the printed parameter set (MODEL.md §11); ``failed_fraction`` of the
     deployed sensors are failed (Γ may then be unobservable); ``close_start`` places two robots
-    closer than d_n.
+    closer than d_n; ``rho3``, ``w3`` turn on the per-robot risk bound of MODEL.md §12.
     """
     base = PAPER_PARAMETERS[paper]
     h = PAPER_TYPES if paper_sensors else rng.normal(size=(rng.integers(2, 5), 2))
@@ -77,7 +80,8 @@ def random_problem(
 
     params = ProgramParameters(
         d_m=base["d_m"], d_n=base["d_n"], rho1=(base["rho1"],) * n_targets, rho2=base["rho2"],
-        w1=base["w1"], w2=base["w2"], horizon=horizon, delta_floor=0.01)
+        w1=base["w1"], w2=base["w2"], horizon=horizon, delta_floor=0.01, rho3=rho3, w3=w3,
+        failure_scale=failure_scale)
     return StepProblem(sensors=sensors, gamma=gamma, gamma_deploy=gamma_deploy, robots=robots,
                        target_mean=target_mean, target_cov=target_cov, transition=transition,
                        risk_c=risk_c, risk_sigma=risk_sigma, params=params, delta=delta,

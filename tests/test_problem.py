@@ -98,7 +98,11 @@ _set = set_path
 BAD = [
     ("wrong shape", _set(["robots"], [[1.0, 2.0, 3.0]]), "robots"),
     ("unknown key", _set(["speed"], 3), "speed"),
-    ("unknown nested key", _set(["params", "rho3"], 1), "params.rho3"),
+    ("unknown nested key", _set(["params", "rho4"], 1), "params.rho4"),
+    ("rho3 not positive", _set(["params", "rho3"], 0.0), "params.rho3"),
+    ("rho3 a boolean", _set(["params", "rho3"], True), "params.rho3"),
+    ("w3 negative", _set(["params", "w3"], -1.0), "params.w3"),
+    ("failure_scale negative", _set(["params", "failure_scale"], -0.5), "params.failure_scale"),
     ("missing key", lambda d: d.pop("risk") and d, "risk"),
     ("gamma not 0/1", _set(["gamma"], [[2]]), "gamma"),
     ("sensor Γ⁰ lacks", lambda d: {**d, "sensors": {"h": [[1, 0], [0, 1]], "w": [1, 1],

@@ -1,8 +1,9 @@
 """One instance of the per-step program (MODEL.md §8) and its exact evaluation.
 
-    minimize    w1·Δ_eff·‖δ1‖₁ + (w2/Δ_eff)·δ2²
+    minimize    w1·Δ_eff·‖δ1‖₁ + (w2/Δ_eff)·δ2² [+ (w3/Δ_eff)·‖δ3‖²]
     subject to  ‖x_i − x_i0‖ ≤ d_m,  ‖x_i − x_k‖ ≥ d_n,
-                f_j(x) ≤ ρ1_j + δ1_j,  g(x) ≤ ρ2 + δ2,  δ ≥ 0.
+                f_j(x) ≤ ρ1_j + δ1_j,  g(x) ≤ ρ2 + δ2,  δ ≥ 0
+                [log h_i(x_i) ≤ log ρ3 + δ3_i: the per-robot risk of MODEL.md §12, when set].
 
 A :class:`StepProblem` is read from and written to the ``mjtrack-step/1`` file
 (STEP_FORMAT.md). Its arrays are read-only; everything that does not depend on x (Δ, the
@@ -27,6 +28,7 @@ from mjtrack.model.gramian import (
 )
 from mjtrack.model.margin import effective_margin, minimal_observable_count, sensing_margin
 from mjtrack.model.risk import risk_peak
+from mjtrack.model.robot_risk import log_robot_risk, robot_risk, robot_risk_slack
 from mjtrack.model.sensors import SensorCatalogue, robot_gram
 from mjtrack.model.tracking import tracking_error
 
@@ -38,7 +40,8 @@ DIM = 2
 @dataclass(frozen=True)
 class ProgramParameters:
     """The program's constants: move limit d_m, spacing d_n, tracking bounds ρ1 (M), SOG bound
-    ρ2, weights w1, w2, SOG horizon T and the floor of Δ_eff."""
+    ρ2, weights w1, w2, SOG horizon T and the floor of Δ_eff; the per-robot risk bound ρ3
+    (None: off) and its weight w3 (None: w2) of MODEL.md §12, and the failure scale s."""
 
     d_m: float
     d_n: float
@@ -48,16 +51,26 @@ class ProgramParameters:
     w2: float
     horizon: int
     delta_floor: float = 0.01
+    rho3: float | None = None
+    w3: float | None = None
+    failure_scale: float = 1.0
 
     KEYS = ("d_m", "d_n", "rho1", "rho2", "w1", "w2", "horizon", "delta_floor")
+    OPTIONAL_KEYS = ("delta_floor", "rho3", "w3", "failure_scale")
+
+    @property
+    def robot_risk_weight(self) -> float:
+        """w3, which is w2 unless set."""
+        return self.w2 if self.w3 is None else self.w3
 
     @classmethod
     def from_dict(cls, data, field_name: str, n_targets: int) -> "ProgramParameters":
         data = v.require_mapping(data, field_name)
-        v.check_keys(data, field_name, required=cls.KEYS[:-1], optional=("delta_floor",))
+        v.check_keys(data, field_name, required=cls.KEYS[:-1], optional=cls.OPTIONAL_KEYS)
         rho1 = v.array(data["rho1"], f"{field_name}.rho1", (n_targets,))
         if np.any(rho1 < 0):
             raise InputError(f"{field_name}.rho1", "must be non-negative")
+        rho3, w3 = data.get("rho3"), data.get("w3")
         return cls(
             d_m=v.number(data["d_m"], f"{field_name}.d_m", positive=True),
             d_n=v.number(data["d_n"], f"{field_name}.d_n", nonnegative=True),
@@ -69,6 +82,10 @@ class ProgramParameters:
             delta_floor=v.number(
                 data.get("delta_floor", 0.01), f"{field_name}.delta_floor", positive=True
             ),
+            rho3=None if rho3 is None else v.number(rho3, f"{field_name}.rho3", positive=True),
+            w3=None if w3 is None else v.number(w3, f"{field_name}.w3", nonnegative=True),
+            failure_scale=v.number(data.get("failure_scale", 1.0),
+                                   f"{field_name}.failure_scale", nonnegative=True),
         )
 
     def to_dict(self) -> dict:
@@ -81,6 +98,9 @@ class ProgramParameters:
             "w2": self.w2,
             "horizon": self.horizon,
             "delta_floor": self.delta_floor,
+            "rho3": self.rho3,
+            "w3": self.w3,
+            "failure_scale": self.failure_scale,
         }
 
 
@@ -89,7 +109,9 @@ class Evaluation:
     """The answer fields of STEP_FORMAT.md, all computed exactly at x.
 
     ``trace_Oinv`` is g(x), +∞ on an unobservable step (null in JSON); ``delta1``, ``delta2``
-    are the least slacks that make x feasible and ``objective`` is k1 + k2 with them.
+    (and ``delta3``, None while the per-robot bound is off) are the least slacks that make x
+    feasible and ``objective`` is k1 + k2 + k3 with them; ``robot_risk`` is h_i(x) (MODEL.md
+    §12), always reported.
     """
 
     objective: float
@@ -99,6 +121,8 @@ class Evaluation:
     delta2: float
     sensing_margin: float
     max_violation: float
+    robot_risk: np.ndarray
+    delta3: np.ndarray | None
 
     def to_json(self) -> dict:
         return {
@@ -109,6 +133,8 @@ class Evaluation:
             "trace_Oinv": self.trace_Oinv if np.isfinite(self.trace_Oinv) else None,
             "sensing_margin": self.sensing_margin,
             "max_violation": self.max_violation,
+            "delta3": None if self.delta3 is None else self.delta3.tolist(),
+            "robot_risk": self.robot_risk.tolist(),
         }
 
 
@@ -116,12 +142,15 @@ class Evaluation:
 class Linearisation:
     """f_j, g and their gradients at one x: what a first-order controller needs.
 
-    ``grad_f`` is M×N×p, ``grad_g`` N×p (zero where g is dropped)."""
+    ``grad_f`` is M×N×p, ``grad_g`` N×p (zero where g is dropped); ``log_h`` (N) and
+    ``grad_log_h`` (N×p, robot i's row ∇_{x_i} log h_i) only while the per-robot bound is on."""
 
     f: np.ndarray
     grad_f: np.ndarray
     g: float
     grad_g: np.ndarray
+    log_h: np.ndarray | None = None
+    grad_log_h: np.ndarray | None = None
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -217,6 +246,32 @@ class StepProblem:
         """The SOG constraint is in the program: risk-aware and observable this step."""
         return self.risk_aware and self.observable
 
+    @property
+    def has_robot_risk_constraint(self) -> bool:
+        """The per-robot bound of MODEL.md §12 is in the program: risk-aware and ρ3 set (it
+        does not depend on observability)."""
+        return self.risk_aware and self.params.rho3 is not None
+
+    @cached_property
+    def robot_risk_bounded(self) -> np.ndarray:
+        """Per robot, whether its bound log h_i ≤ log ρ3 + δ3_i is a constraint: the bound is
+        on, the robot has a working sensor (one with none is exempt), and s > 0 (with s = 0
+        log h_i = −∞ and the bound holds everywhere)."""
+        on = self.has_robot_risk_constraint and self.params.failure_scale > 0
+        return _frozen(np.asarray(self.gamma).any(axis=1) & on)
+
+    def log_robot_risk(self, x: np.ndarray, *, gradient: bool = False):
+        """log h_i(x_i) (and ∇_{x_i} log h_i), MODEL.md §12; see
+        :func:`mjtrack.model.robot_risk.log_robot_risk`."""
+        return log_robot_risk(x, self.target_mean, self.risk_c, self.risk_sigma,
+                              self.params.failure_scale, gradient=gradient)
+
+    def robot_risk_slack(self, log_h: np.ndarray) -> np.ndarray | None:
+        """δ3_i = max(0, log h_i − log ρ3), 0 for exempt robots; None while the bound is off."""
+        if not self.has_robot_risk_constraint:
+            return None
+        return robot_risk_slack(log_h, self.params.rho3, self.robot_risk_bounded)
+
     def tracking_error(self, x: np.ndarray, *, gradient: bool = False):
         """f_j(x) = Tr P_j(x) (and ∂f_j/∂x_i); see :func:`mjtrack.model.tracking.tracking_error`."""
         return tracking_error(x, self.gamma, self.sensors, self.target_mean,
@@ -238,7 +293,11 @@ class StepProblem:
     def linearise(self, x: np.ndarray) -> Linearisation:
         f, grad_f = self.tracking_error(x, gradient=True)
         g, grad_g = self.sog_trace_inverse(x, gradient=True)
-        return Linearisation(f=f, grad_f=grad_f, g=g, grad_g=grad_g)
+        log_h = grad_log_h = None
+        if self.has_robot_risk_constraint:
+            log_h, grad_log_h = self.log_robot_risk(x, gradient=True)
+        return Linearisation(f=f, grad_f=grad_f, g=g, grad_g=grad_g, log_h=log_h,
+                             grad_log_h=grad_log_h)
 
     def move_excess(self, x: np.ndarray) -> np.ndarray:
         """‖x_i − x_i0‖ − d_m per robot (positive where the move limit is broken)."""
@@ -257,12 +316,18 @@ class StepProblem:
         """The largest violation of the move limit and the spacing constraints at x."""
         return max(0.0, float(self.move_excess(x).max()), self.spacing_violation(x))
 
-    def objective_terms(self, f: np.ndarray, g: float):
-        """δ1, δ2 and k1 + k2 for exact values f_j(x), g(x)."""
+    def objective_terms(self, f: np.ndarray, g: float, log_h: np.ndarray | None = None):
+        """δ1, δ2 and k1 + k2 + k3 for exact values f_j(x), g(x) and, while the per-robot bound
+        is on (then it is required), log h_i(x); k3 = (w3/Δ_eff)·Σ_i δ3_i²."""
         delta1 = np.maximum(0.0, f - np.asarray(self.params.rho1))
         delta2 = max(0.0, g - self.params.rho2) if self.has_risk_constraint else 0.0
         objective = (self.params.w1 * self.delta_eff * float(delta1.sum())
                      + self.params.w2 / self.delta_eff * delta2 * delta2)
+        if self.has_robot_risk_constraint:
+            if log_h is None:
+                raise ValueError("objective_terms needs log h_i while the per-robot bound is on")
+            delta3 = self.robot_risk_slack(log_h)
+            objective += self.params.robot_risk_weight / self.delta_eff * float(delta3 @ delta3)
         return delta1, delta2, objective
 
     def evaluate(self, x) -> Evaluation:
@@ -272,7 +337,8 @@ class StepProblem:
             raise InputError("x", f"must have shape {self.robots.shape}, got {x.shape}")
         f = self.tracking_error(x)
         g = self.sog_trace_inverse(x)
-        delta1, delta2, objective = self.objective_terms(f, g)
+        log_h = self.log_robot_risk(x)
+        delta1, delta2, objective = self.objective_terms(f, g, log_h)
         return Evaluation(
             objective=float(objective),
             trace_P=f,
@@ -281,6 +347,8 @@ class StepProblem:
             delta2=float(delta2),
             sensing_margin=self.sensing_margin,
             max_violation=self.max_violation(x),
+            robot_risk=robot_risk(log_h),
+            delta3=self.robot_risk_slack(log_h),
         )
 
     def with_robots(self, robots: np.ndarray) -> "StepProblem":

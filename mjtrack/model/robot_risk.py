@@ -1,0 +1,51 @@
+"""Per-robot risk (MODEL.md §12, an extension beyond the paper).
+
+Robot i's expected detections in one step, h_i(x_i) = s · Σ_j φ_j(x_i; ê⁻_j, Σ_j), and the
+bound on its logarithm, a smooth minimum of the robot's immunities π_j = −log φ_j:
+
+    log h_i(x_i) = log s + logsumexp_j(−π_j(x_i))  ≤  log ρ3 + δ3_i.
+
+Everything is computed from the immunities (never as the log of a sum of φ_j, which underflows
+to 0 far from the targets), so log h_i and its gradient stay exact at any distance.
+"""
+
+import numpy as np
+
+from mjtrack.model.risk import immunity, immunity_gradient
+
+
+def log_robot_risk(points: np.ndarray, centres: np.ndarray, c: np.ndarray, sigma: np.ndarray,
+                   scale: float, *, gradient: bool = False):
+    """log h_i(x_i) = log s + logsumexp_j(−π_j(x_i)) per robot (N), and with ``gradient``
+
+        ∇_{x_i} log h_i = −Σ_j w_ij Σ_j⁻¹ (x_i − e_j),   w_ij = φ_j(x_i) / Σ_k φ_k(x_i)
+
+    (N×p; h_i depends on x_i alone). ``points`` N×p, ``centres`` M×p. With s = 0 nothing is
+    ever detected: log h_i = −∞ and the gradient is 0.
+    """
+    n = points.shape[0]
+    if scale == 0.0:
+        log_h = np.full(n, -np.inf)
+        return (log_h, np.zeros_like(points, dtype=float)) if gradient else log_h
+    exponent = -immunity(points, centres, c, sigma)
+    top = exponent.max(axis=1, keepdims=True)
+    shifted = np.exp(exponent - top)
+    total = shifted.sum(axis=1)
+    log_h = np.log(scale) + top[:, 0] + np.log(total)
+    if not gradient:
+        return log_h
+    weights = shifted / total[:, None]
+    grad = -np.einsum("ij,ija->ia", weights, immunity_gradient(points, centres, sigma))
+    return log_h, grad
+
+
+def robot_risk(log_h: np.ndarray) -> np.ndarray:
+    """h_i, the expected detections per step, from log h_i (0 where log h_i = −∞)."""
+    return np.exp(log_h)
+
+
+def robot_risk_slack(log_h: np.ndarray, rho3: float, bounded: np.ndarray) -> np.ndarray:
+    """The least slacks δ3_i = max(0, log h_i − log ρ3); 0 where robot i is not ``bounded``
+    (no working sensor: nothing left to lose) and where log h_i = −∞ (s = 0)."""
+    excess = np.where(bounded, log_h - np.log(rho3), -np.inf)
+    return np.maximum(0.0, excess)
