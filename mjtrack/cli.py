@@ -133,11 +133,14 @@ def cmd_run(args) -> int:
     from mjtrack.sim.episode import run_episode
 
     sc = scenarios.load(args.scenario).with_options(
-        risk_aware=False if args.no_risk else None, seed=args.seed, steps=args.steps)
+        risk_aware=False if args.no_risk else None, seed=args.seed, steps=args.steps,
+        robot_risk=args.robot_risk)
     cls = controllers.get(args.controller)
     controller = cls(sc.n_robots, sc.n_targets)
     out = Path(args.out or f"renders/{sc.name}-{args.controller.replace(':', '_')}"
-                           f"{'' if sc.program.risk_aware else '-no-risk'}-{sc.seed}")
+                           f"{'' if sc.program.risk_aware else '-no-risk'}"
+                           f"{'' if args.robot_risk is None else f'-rho3-{args.robot_risk:g}'}"
+                           f"-{sc.seed}")
     with tqdm(total=sc.steps, unit="step", desc=sc.name, disable=args.quiet) as bar:
         log = run_episode(sc, controller, args.controller, progress=lambda _: bar.update(1))
     log.save(out)
@@ -293,6 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="a bundled scenario's name or a scenario file")
     p.add_argument("--controller", default="scp")
     p.add_argument("--no-risk", action="store_true", help="the paper's no-risk ablation")
+    p.add_argument("--robot-risk", type=float, metavar="RHO3",
+                   help="bound each robot's expected detections per step by RHO3 (MODEL.md §12)")
     p.add_argument("--seed", type=int)
     p.add_argument("--steps", type=int)
     p.add_argument("--out", help="output folder (default renders/<scenario>-<controller>-<seed>)")

@@ -142,14 +142,19 @@ class Scenario:
             transition=np.array([t.transition for t in self.targets]),
             risk_c=np.array([t.risk_c for t in self.targets]),
             risk_sigma=np.array([t.risk_sigma for t in self.targets]),
-            params=self.program.parameters, delta=self.program.delta,
+            params=replace(self.program.parameters, failure_scale=self.failure_scale),
+            delta=self.program.delta,
             risk_aware=self.program.risk_aware)
 
     def with_options(self, *, risk_aware=None, seed=None, steps=None, delta=None,
-                     failure_scale=None) -> "Scenario":
-        """A copy with run options overridden (the CLI's ``--no-risk``, ``--seed``, ...),
-        validated as the scenario file's entries are."""
+                     failure_scale=None, robot_risk=None) -> "Scenario":
+        """A copy with run options overridden (the CLI's ``--no-risk``, ``--seed``,
+        ``--robot-risk RHO3`` (ρ3 of MODEL.md §12), ...), validated as the scenario file's
+        entries are."""
         program = self.program
+        if robot_risk is not None:
+            rho3 = v.number(robot_risk, "robot_risk", positive=True)
+            program = replace(program, parameters=replace(program.parameters, rho3=rho3))
         if risk_aware is not None:
             program = replace(program, risk_aware=v.boolean(risk_aware, "risk_aware"))
         if delta is not None:
@@ -343,7 +348,7 @@ def _program(entry, n_targets) -> Program:
     entry = v.require_mapping(entry, "program")
     extra = ("risk_aware", "delta")
     v.check_keys(entry, "program", required=ProgramParameters.KEYS[:-1],
-                 optional=("delta_floor", *extra))
+                 optional=("delta_floor", "rho3", "w3", *extra))
     parameters = ProgramParameters.from_dict({k: entry[k] for k in entry if k not in extra},
                                              "program", n_targets)
     delta = entry.get("delta")
