@@ -1,6 +1,12 @@
 """``snopt``: the paper's own approach, the program of MODEL.md §8 as one nonlinear program
 solved by SNOPT through pydrake (the optional extra ``mjtrack[snopt]``), fed the model's
-analytic gradients. Variables z = [x (2N), δ1 (M), δ2 (1, risk-aware and observable only)].
+analytic gradients. Variables z = [x (2N), δ1 (M), δ2 (1, risk-aware and observable only),
+δ3 (one per robot under the per-robot risk bound of MODEL.md §12, when it is on)].
+
+pydrake does not pass on SNOPT's iteration count, so ``iterations`` is reported as 0 (unknown);
+the diagnostics carry SNOPT's exit ``snopt_info`` and the number of ``evaluations`` of the
+program's functions. A Ctrl-C during the solve (SNOPT stops with "terminated during function
+evaluation") is raised as the KeyboardInterrupt it is.
 """
 
 import numpy as np
@@ -8,6 +14,10 @@ import numpy as np
 from mjtrack.model.problem import StepProblem
 
 from .base import Controller, Solution, project_to_move_limit
+
+INTERRUPTED_INFO = (71, 72, 73, 74)
+"""SNOPT's exits "terminated during function / constraint / objective evaluation" and "from
+the monitor routine": a solve stopped by an interrupt, not an answer."""
 
 
 def _pydrake():
@@ -42,18 +52,29 @@ class SnoptController(Controller):
         n, m = self.n_robots, self.n_targets
         params = problem.params
         risk = problem.has_risk_constraint
+        bounded = np.flatnonzero(problem.robot_risk_bounded)
         prog = MathematicalProgram()
         x_var = prog.NewContinuousVariables(2 * n, "x")
         d1 = prog.NewContinuousVariables(m, "delta1")
         d2 = prog.NewContinuousVariables(1, "delta2") if risk else None
+        d3 = prog.NewContinuousVariables(len(bounded), "delta3") if len(bounded) else None
         delta = problem.delta_eff
+        interrupted = []
+        evaluations = [0]
 
         def with_gradient(function):
             def evaluate(z):
-                if z.dtype != object:
-                    return function(z)[0]
-                value, jacobian = function(extract_value(z).ravel())
-                return initialize(value, jacobian @ extract_gradient(z)).ravel()
+                # pydrake turns an exception in a callback into a RuntimeError: remember a
+                # Ctrl-C here so that it can be raised as what it is after the solve.
+                try:
+                    evaluations[0] += 1
+                    if z.dtype != object:
+                        return function(z)[0]
+                    value, jacobian = function(extract_value(z).ravel())
+                    return initialize(value, jacobian @ extract_gradient(z)).ravel()
+                except KeyboardInterrupt:
+                    interrupted.append(True)
+                    raise
             return evaluate
 
         x0 = problem.robots
@@ -98,16 +119,42 @@ class SnoptController(Controller):
                                np.concatenate([x_var, d2]))
             prog.AddBoundingBoxConstraint(0.0, np.inf, d2)
             prog.AddQuadraticCost(np.array([[2.0 * params.w2 / delta]]), np.zeros(1), d2)
+        if d3 is not None:
+            columns = np.stack([2 * bounded, 2 * bounded + 1], axis=1)
+
+            def robot_risk(z):
+                log_h, grad = problem.log_robot_risk(z[: 2 * n].reshape(n, 2), gradient=True)
+                jacobian = np.zeros((len(bounded), 2 * n + len(bounded)))
+                rows = np.arange(len(bounded))[:, None]
+                jacobian[rows, columns] = grad[bounded]
+                jacobian[:, 2 * n:] = -np.eye(len(bounded))
+                return log_h[bounded] - z[2 * n:], jacobian
+
+            prog.AddConstraint(with_gradient(robot_risk), np.full(len(bounded), -np.inf),
+                               np.full(len(bounded), np.log(params.rho3)),
+                               np.concatenate([x_var, d3]))
+            prog.AddBoundingBoxConstraint(0.0, np.inf, d3)
+            prog.AddQuadraticCost(2.0 * params.robot_risk_weight / delta * np.eye(len(bounded)),
+                                  np.zeros(len(bounded)), d3)
 
         evaluation = problem.evaluate(x0)
-        guess = np.concatenate([x0.ravel(), evaluation.delta1] + ([[evaluation.delta2]]
-                                                                  if risk else []))
+        guess = np.concatenate([x0.ravel(), evaluation.delta1]
+                               + ([[evaluation.delta2]] if risk else [])
+                               + ([evaluation.delta3[bounded]] if d3 is not None else []))
         options = SolverOptions()
         solver_id = self.solver.solver_id()
         options.SetOption(solver_id, "Major optimality tolerance", self.tolerance)
         options.SetOption(solver_id, "Major feasibility tolerance", 1e-10)
         options.SetOption(solver_id, "Major iterations limit", self.iteration_limit)
-        result = self.solver.Solve(prog, guess, options)
+        try:
+            result = self.solver.Solve(prog, guess, options)
+        except RuntimeError:
+            if interrupted:
+                raise KeyboardInterrupt from None
+            raise
+        info = int(getattr(result.get_solver_details(), "info", 0))
+        if interrupted or info in INTERRUPTED_INFO:
+            raise KeyboardInterrupt
         outcome = result.get_solution_result()
         x = np.asarray(result.GetSolution(x_var), dtype=float).reshape(n, 2)
         if not np.all(np.isfinite(x)):
@@ -117,10 +164,9 @@ class SnoptController(Controller):
         # From a start that breaks spacing SNOPT ends "infeasible" or "cannot be improved"
         # (info 41) at the least violation it can reach: that is the answer, not an error.
         failed = not result.is_success() and not infeasible_start
-        details = result.get_solver_details()
         return Solution(
-            x=x, iterations=int(getattr(details, "info", 0)),
+            x=x, iterations=0,
             solver_error=failed and outcome != SolutionResult.kIterationLimit,
             max_iterations=outcome == SolutionResult.kIterationLimit,
-            diagnostics={"snopt_result": str(outcome).split(".")[-1],
-                         "snopt_info": int(getattr(details, "info", 0))})
+            diagnostics={"snopt_result": str(outcome).split(".")[-1], "snopt_info": info,
+                         "evaluations": evaluations[0]})
