@@ -1,6 +1,7 @@
 """``scp``: sequential convex programming on the per-step program (MODEL.md §8).
 
-At each iterate x: linearise f_j, g and the spacing constraints, model the move disc by its
+At each iterate x: linearise f_j, g, the per-robot risk log h_i (MODEL.md §12, when on) and
+the spacing constraints, model the move disc by its
 tangent half-plane plus its own curvature in the QP's Hessian, solve the QP
 (:mod:`.subproblem`), pull the step radially back onto the disc, and accept it by a merit
 function of the EXACT objective and exact spacing violation (never the linearised ones); a
@@ -44,13 +45,16 @@ class SCPController(Controller):
 
     def _penalty(self, problem: StepProblem) -> float:
         """ν, the price of spacing violation: far above any multiplier the objective has."""
+        robot_risk = (problem.params.robot_risk_weight / problem.delta_eff
+                      if problem.has_robot_risk_constraint else 0.0)
         return 10.0 * (1.0 + problem.params.w1 * problem.delta_eff * problem.n_targets
-                      + problem.params.w2 / problem.delta_eff)
+                      + problem.params.w2 / problem.delta_eff + robot_risk)
 
     def _merit(self, problem: StepProblem, x: np.ndarray, nu: float) -> float:
         f = problem.tracking_error(x)
         g = problem.sog_trace_inverse(x) if problem.has_risk_constraint else 0.0
-        _, _, objective = problem.objective_terms(f, g)
+        log_h = problem.log_robot_risk(x) if problem.has_robot_risk_constraint else None
+        _, _, objective = problem.objective_terms(f, g, log_h)
         offset = x - problem.robots
         return (objective + self.tie_break * float(np.sum(offset * offset))
                 + nu * problem.spacing_violation(x))
@@ -61,14 +65,19 @@ class SCPController(Controller):
         grad = problem.params.w1 * problem.delta_eff * lin.grad_f[active].sum(axis=0)
         if problem.has_risk_constraint and delta2 > 0:
             grad = grad + 2.0 * problem.params.w2 / problem.delta_eff * delta2 * lin.grad_g
+        if problem.has_robot_risk_constraint:
+            delta3 = problem.robot_risk_slack(lin.log_h)
+            grad = grad + (2.0 * problem.params.robot_risk_weight / problem.delta_eff
+                           * delta3[:, None] * lin.grad_log_h)
         return grad
 
     # --- one step ----------------------------------------------------------------------
 
     def _subproblem(self, problem: StepProblem, pairs: np.ndarray):
-        key = (problem.has_risk_constraint, pairs.tobytes())
+        key = (problem.has_risk_constraint, problem.has_robot_risk_constraint, pairs.tobytes())
         if key not in self._subproblems:
-            layout = Layout(self.n_robots, self.n_targets, problem.has_risk_constraint, pairs)
+            layout = Layout(self.n_robots, self.n_targets, problem.has_risk_constraint, pairs,
+                            problem.has_robot_risk_constraint)
             cls = OsqpSubproblem if self.backend == "osqp" else CvxpySubproblem
             self._subproblems = {key: cls(layout)}
         return self._subproblems[key]
@@ -89,7 +98,8 @@ class SCPController(Controller):
             candidates.append(project_to_move_limit(problem, x0 + self._previous[1]
                                                     - self._previous[0]))
         lin = problem.linearise(x0)
-        delta1, delta2, _ = problem.objective_terms(lin.f, lin.g if np.isfinite(lin.g) else 0.0)
+        delta1, delta2, _ = problem.objective_terms(lin.f, lin.g if np.isfinite(lin.g) else 0.0,
+                                                    lin.log_h)
         grad = self._objective_gradient(problem, lin, delta1, delta2)
         norm = np.linalg.norm(grad, axis=1, keepdims=True)
         steepest = x0 - problem.params.d_m * grad / np.where(norm > 0, norm, 1.0)
@@ -122,6 +132,13 @@ class SCPController(Controller):
         lower = np.maximum(-trust, -params.d_m - offset).ravel()
         upper = np.minimum(trust, params.d_m - offset).ravel()
         risk = problem.has_risk_constraint
+        robot_risk = {}
+        if problem.has_robot_risk_constraint:
+            robot_risk = dict(
+                grad_log_h=lin.grad_log_h,
+                rhs_log_h=np.where(problem.robot_risk_bounded,
+                                   np.log(params.rho3) - lin.log_h, INFINITY),
+                delta3_curvature=2.0 * params.robot_risk_weight / problem.delta_eff)
         return QPData(
             hessian=hessian,
             q_dx=(2.0 * self.tie_break * offset).ravel(),
@@ -134,7 +151,7 @@ class SCPController(Controller):
             move_normal=unit,
             move_rhs=np.where(on, params.d_m - radius, INFINITY),
             spacing_normal=normal, spacing_rhs=spacing_rhs, spacing_cost=nu,
-            dx_lower=lower, dx_upper=upper)
+            dx_lower=lower, dx_upper=upper, **robot_risk)
 
     def _model_merit(self, problem, data: QPData, pairs: np.ndarray, dx: np.ndarray,
                      nu: float, lin_f, lin_g, offset) -> float:
@@ -146,6 +163,9 @@ class SCPController(Controller):
         if data.grad_g is not None:
             g = lin_g + data.grad_g @ dx
             value += params.w2 / problem.delta_eff * max(0.0, g - params.rho2) ** 2
+        if data.grad_log_h is not None:
+            excess = np.einsum("na,na->n", data.grad_log_h, step) - data.rhs_log_h
+            value += data.delta3_curvature / 2.0 * float(np.sum(np.maximum(0.0, excess) ** 2))
         if len(data.spacing_rhs):
             i, k = pairs[:, 0], pairs[:, 1]
             lhs = np.einsum("pa,pa->p", data.spacing_normal, step[i] - step[k])
@@ -174,7 +194,7 @@ class SCPController(Controller):
             lin = problem.linearise(x)
             lin_g = lin.g if problem.has_risk_constraint else 0.0
             if not np.any(mu):
-                delta1, delta2, _ = problem.objective_terms(lin.f, lin_g)
+                delta1, delta2, _ = problem.objective_terms(lin.f, lin_g, lin.log_h)
                 grad = self._objective_gradient(problem, lin, delta1, delta2)
                 offset = x - problem.robots
                 radius = np.linalg.norm(offset, axis=1)

@@ -1,11 +1,13 @@
-"""The SCP's convex subproblem, a QP in z = [dx (2N), δ1 (M), δ2 (0 or 1), σ (1)]:
+"""The SCP's convex subproblem, a QP in z = [dx (2N), δ1 (M), δ2 (0 or 1), δ3 (0 or N), σ (1)]:
 
-    minimize    ½ dxᵀ B dx + q_dxᵀ dx + w1·Δ_eff·Σ δ1 + (w2/Δ_eff)·δ2² + ν·σ
+    minimize    ½ dxᵀ B dx + q_dxᵀ dx + w1·Δ_eff·Σ δ1 + (w2/Δ_eff)·δ2² + (w3/Δ_eff)·Σ δ3² + ν·σ
     subject to  ∇f_j·dx − δ1_j ≤ ρ1_j − f_j                  (tracking, linearised)
                 ∇g·dx − δ2 ≤ ρ2 − g                           (SOG, linearised; risk-aware only)
+                ∇log h_i·dx_i − δ3_i ≤ log ρ3 − log h_i       (per-robot risk, MODEL.md §12,
+                                                               when on; off for exempt robots)
                 û_i·dx_i ≤ d_m − ‖x_i − x_i0‖                 (move limit, tangent half-plane)
                 n_ik·(dx_i − dx_k) + σ ≥ d_n − n_ik·(x_i − x_k)  (spacing, linearised; elastic)
-                dx_lo ≤ dx ≤ dx_hi,  δ1, δ2, σ ≥ 0            (trust region within the move box)
+                dx_lo ≤ dx ≤ dx_hi,  δ1, δ2, δ3, σ ≥ 0        (trust region within the move box)
 
 σ is one elastic slack shared by every spacing row, so the QP is always feasible and, when
 spacing cannot be met, it minimises the worst violation.
@@ -44,6 +46,9 @@ class QPData:
     spacing_cost: float  # ν
     dx_lower: np.ndarray  # 2N
     dx_upper: np.ndarray  # 2N
+    grad_log_h: np.ndarray | None = None  # N×2, row i: ∇_{x_i} log h_i; None while the bound is off
+    rhs_log_h: np.ndarray | None = None  # N, log ρ3 − log h_i (INFINITY where the row is off)
+    delta3_curvature: float = 0.0  # 2·w3/Δ_eff
 
 
 @dataclass
@@ -56,20 +61,25 @@ class QPSolution:
 
 
 class Layout:
-    """Index bookkeeping of z and of the constraint rows for N, M, the SOG flag and P pairs."""
+    """Index bookkeeping of z and of the constraint rows for N, M, the SOG flag, P pairs and
+    the per-robot risk flag (``robot_risk``: N more slacks and rows)."""
 
-    def __init__(self, n_robots: int, n_targets: int, risk: bool, pairs: np.ndarray):
+    def __init__(self, n_robots: int, n_targets: int, risk: bool, pairs: np.ndarray,
+                 robot_risk: bool = False):
         self.n, self.m, self.r = n_robots, n_targets, int(risk)
+        self.h = n_robots if robot_risk else 0
         self.pairs = pairs
         self.p = len(pairs)
         self.nx = 2 * n_robots
         self.i_delta1 = self.nx
         self.i_delta2 = self.nx + self.m
-        self.i_sigma = self.nx + self.m + self.r
+        self.i_delta3 = self.i_delta2 + self.r
+        self.i_sigma = self.i_delta3 + self.h
         self.nz = self.i_sigma + 1
         self.row_track = 0
         self.row_risk = self.m
-        self.row_move = self.m + self.r
+        self.row_robot_risk = self.m + self.r
+        self.row_move = self.row_robot_risk + self.h
         self.row_spacing = self.row_move + self.n
         self.row_bounds = self.row_spacing + self.p
         self.rows = self.row_bounds + self.nz
@@ -98,6 +108,9 @@ class OsqpSubproblem:
         if L.r:
             rows += [L.row_risk] * (nx + 1)
             cols += list(range(nx)) + [L.i_delta2]
+        for i in range(L.h):
+            rows += [L.row_robot_risk + i] * 3
+            cols += [2 * i, 2 * i + 1, L.i_delta3 + i]
         for i in range(n):
             rows += [L.row_move + i] * 2
             cols += [2 * i, 2 * i + 1]
@@ -116,6 +129,8 @@ class OsqpSubproblem:
         if L.r:
             p_rows.append(L.i_delta2)
             p_cols.append(L.i_delta2)
+        p_rows += list(range(L.i_delta3, L.i_delta3 + L.h))
+        p_cols += list(range(L.i_delta3, L.i_delta3 + L.h))
         self._p_shape = (L.nz, L.nz)
         self._p_perm, self._p_pattern = _csc_permutation(p_rows, p_cols, self._p_shape)
 
@@ -126,6 +141,8 @@ class OsqpSubproblem:
             pieces.append(np.hstack([data.grad_f, -np.ones((L.m, 1))]).ravel())
         if L.r:
             pieces.append(np.append(data.grad_g, -1.0))
+        if L.h:
+            pieces.append(np.hstack([data.grad_log_h, -np.ones((L.h, 1))]).ravel())
         pieces.append(data.move_normal.ravel())
         if L.p:
             n = data.spacing_normal
@@ -137,7 +154,7 @@ class OsqpSubproblem:
         p_values = np.stack([h[:, 0, 0], h[:, 0, 1], h[:, 1, 1]], axis=1).ravel()
         if L.r:
             p_values = np.append(p_values, data.delta2_curvature)
-        p_values = p_values[self._p_perm]
+        p_values = np.append(p_values, np.full(L.h, data.delta3_curvature))[self._p_perm]
 
         q = np.zeros(L.nz)
         q[: L.nx] = data.q_dx
@@ -149,6 +166,8 @@ class OsqpSubproblem:
         upper[: L.m] = data.rhs_f
         if L.r:
             upper[L.row_risk] = data.rhs_g
+        if L.h:
+            upper[L.row_robot_risk: L.row_robot_risk + L.h] = np.minimum(data.rhs_log_h, INFINITY)
         upper[L.row_move: L.row_move + L.n] = data.move_rhs
         lower[L.row_spacing: L.row_spacing + L.p] = data.spacing_rhs
         lower[L.row_bounds: L.row_bounds + L.nz] = 0.0
@@ -204,6 +223,7 @@ class CvxpySubproblem:
         self.dx = cp.Variable(L.nx)
         self.d1 = cp.Variable(L.m, nonneg=True)
         self.d2 = cp.Variable(L.r, nonneg=True)
+        self.d3 = cp.Variable(L.h, nonneg=True)
         self.sigma = cp.Variable(nonneg=True)
         P = self.par = {
             "root": cp.Parameter((L.nx, L.nx)),
@@ -221,10 +241,17 @@ class CvxpySubproblem:
             "nu": cp.Parameter(nonneg=True),
             "lo": cp.Parameter(L.nx),
             "hi": cp.Parameter(L.nx),
+            "c3": cp.Parameter(nonneg=True),
+            "grad_h": cp.Parameter((L.h, L.nx)),
+            "rhs_h": cp.Parameter(L.h),
         }
         objective = (0.5 * cp.sum_squares(P["root"] @ self.dx) + P["q_dx"] @ self.dx
-                     + P["c1"] * cp.sum(self.d1) + P["c2"] * cp.sum_squares(self.d2)
-                     + P["nu"] * self.sigma)
+                     + P["c1"] * cp.sum(self.d1) + P["nu"] * self.sigma)
+        # a sum of squares of an empty variable breaks cvxpy's quadratic extraction
+        if L.r:
+            objective = objective + P["c2"] * cp.sum_squares(self.d2)
+        if L.h:
+            objective = objective + P["c3"] * cp.sum_squares(self.d3)
         constraints = [P["grad_f"] @ self.dx - self.d1 <= P["rhs_f"],
                        P["move"] @ self.dx <= P["move_rhs"],
                        P["lo"] <= self.dx, self.dx <= P["hi"]]
@@ -232,6 +259,8 @@ class CvxpySubproblem:
             constraints.append(P["grad_g"] @ self.dx - self.d2 <= P["rhs_g"])
         if L.p:
             constraints.append(P["spacing"] @ self.dx + self.sigma >= P["spacing_rhs"])
+        if L.h:
+            constraints.append(P["grad_h"] @ self.dx - self.d3 <= P["rhs_h"])
         self.problem = cp.Problem(cp.Minimize(objective), constraints)
         if not self.problem.is_dpp():
             raise AssertionError("the SCP subproblem must be DPP")
@@ -256,7 +285,11 @@ class CvxpySubproblem:
             "move_rhs": np.minimum(data.move_rhs, INFINITY), "spacing": spacing,
             "spacing_rhs": (data.spacing_rhs if L.p else np.zeros(1)),
             "nu": data.spacing_cost, "lo": data.dx_lower, "hi": data.dx_upper,
+            "c3": data.delta3_curvature / 2.0, "grad_h": np.zeros((L.h, L.nx)),
+            "rhs_h": (np.minimum(data.rhs_log_h, INFINITY) if L.h else np.zeros(0)),
         }
+        for i in range(L.h):
+            values["grad_h"][i, 2 * i: 2 * i + 2] = data.grad_log_h[i]
         for name, value in values.items():
             self.par[name].value = value
         self.problem.solve(solver=self.solver, warm_start=True)
