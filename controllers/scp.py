@@ -1,6 +1,7 @@
 """``scp``: sequential convex programming on the per-step program (MODEL.md §8).
 
-At each iterate x: linearise f_j, g and the spacing constraints, model the move disc by its
+At each iterate x: linearise f_j, g, the per-robot risk log h_i (MODEL.md §12, when on) and
+the spacing constraints, model the move disc by its
 tangent half-plane plus its own curvature in the QP's Hessian, solve the QP
 (:mod:`.subproblem`), pull the step radially back onto the disc, and accept it by a merit
 function of the EXACT objective and exact spacing violation (never the linearised ones); a
@@ -61,13 +62,16 @@ class SCPController(Controller):
 
     def _penalty(self, problem: StepProblem) -> float:
         """ν, the price of spacing violation: far above any multiplier the objective has."""
+        robot_risk = (problem.params.robot_risk_weight / problem.delta_eff
+                      if _robot_risk_rows(problem) else 0.0)
         return 10.0 * (1.0 + problem.params.w1 * problem.delta_eff * problem.n_targets
-                      + problem.params.w2 / problem.delta_eff)
+                      + problem.params.w2 / problem.delta_eff + robot_risk)
 
     def _merit(self, problem: StepProblem, x: np.ndarray, nu: float) -> float:
         f = problem.tracking_error(x)
         g = problem.sog_trace_inverse(x) if problem.has_risk_constraint else 0.0
-        _, _, objective = problem.objective_terms(f, g)
+        log_h = problem.log_robot_risk(x) if problem.has_robot_risk_constraint else None
+        _, _, objective = problem.objective_terms(f, g, log_h)
         offset = x - problem.robots
         return (objective + self.tie_break * float(np.einsum("na,na->", offset, offset))
                 + nu * problem.spacing_violation(x))
@@ -80,14 +84,19 @@ class SCPController(Controller):
         if problem.has_risk_constraint and lin.g > params.rho2:
             grad = grad + (2.0 * params.w2 / problem.delta_eff * (lin.g - params.rho2)
                            * lin.grad_g)
+        if problem.has_robot_risk_constraint:
+            delta3 = problem.robot_risk_slack(lin.log_h)
+            grad = grad + (2.0 * params.robot_risk_weight / problem.delta_eff
+                           * delta3[:, None] * lin.grad_log_h)
         return grad
 
     # --- one step ----------------------------------------------------------------------
 
     def _subproblem(self, problem: StepProblem, pairs: np.ndarray):
-        key = (problem.has_risk_constraint, pairs.tobytes())
+        key = (problem.has_risk_constraint, _robot_risk_rows(problem), pairs.tobytes())
         if key not in self._subproblems:
-            layout = Layout(self.n_robots, self.n_targets, problem.has_risk_constraint, pairs)
+            layout = Layout(self.n_robots, self.n_targets, problem.has_risk_constraint, pairs,
+                            _robot_risk_rows(problem))
             cls = OsqpSubproblem if self.backend == "osqp" else CvxpySubproblem
             if len(self._subproblems) >= 8:
                 self._subproblems.pop(next(iter(self._subproblems)))
@@ -156,6 +165,13 @@ class SCPController(Controller):
         lower = np.maximum(-trust, -reach - offset).ravel()
         upper = np.minimum(trust, reach - offset).ravel()
         risk = problem.has_risk_constraint
+        robot_risk = {}
+        if _robot_risk_rows(problem):
+            robot_risk = dict(
+                grad_log_h=lin.grad_log_h,
+                rhs_log_h=np.where(problem.robot_risk_bounded,
+                                   np.log(params.rho3) - lin.log_h, INFINITY),
+                delta3_curvature=2.0 * params.robot_risk_weight / problem.delta_eff)
         return QPData(
             hessian=hessian,
             q_dx=(2.0 * self.tie_break * offset).ravel(),
@@ -168,7 +184,7 @@ class SCPController(Controller):
             move_normal=unit,
             move_rhs=np.where(on, reach - radius, INFINITY),
             spacing_normal=normal, spacing_rhs=spacing_rhs, spacing_cost=nu,
-            dx_lower=lower, dx_upper=upper)
+            dx_lower=lower, dx_upper=upper, **robot_risk)
 
     def _predicted_decrease(self, problem, data: QPData, pairs, dx, nu, lin_f, lin_g,
                             offset) -> float:
@@ -184,6 +200,11 @@ class SCPController(Controller):
             g_new = lin_g + data.grad_g @ dx
             value += params.w2 / problem.delta_eff * (max(0.0, lin_g - params.rho2) ** 2
                                                       - max(0.0, g_new - params.rho2) ** 2)
+        if data.grad_log_h is not None:
+            before = np.maximum(0.0, -data.rhs_log_h)
+            after = np.maximum(0.0, np.einsum("na,na->n", data.grad_log_h, step)
+                               - data.rhs_log_h)
+            value += data.delta3_curvature / 2.0 * float(np.sum(before ** 2 - after ** 2))
         if len(data.spacing_rhs):
             i, k = pairs[:, 0], pairs[:, 1]
             lhs = np.einsum("pa,pa->p", data.spacing_normal, step[i] - step[k])
@@ -293,3 +314,9 @@ class SCPController(Controller):
             diagnostics={"qp_solves": qp_solves,
                          "osqp_time_s": getattr(qp, "osqp_time_s", 0.0) - osqp_before,
                          "screened_pairs": int(len(pairs))})
+
+
+def _robot_risk_rows(problem: StepProblem) -> bool:
+    """Whether the QP carries per-robot risk rows: the bound is on and some robot can still
+    be detected (with s = 0 or no working sensor left, every row would be void)."""
+    return problem.has_robot_risk_constraint and bool(problem.robot_risk_bounded.any())

@@ -40,13 +40,17 @@ def random_problem(
     close_start: bool = False,
     spread: float = 6.0,
     unobservable: bool = False,
+    rho3: float | None = None,
+    w3: float | None = None,
+    failure_scale: float = 1.0,
 ) -> StepProblem:
     """One step problem with N robots and M targets, drawn from ``rng``.
 
     ``paper`` picks the printed parameter set (MODEL.md §11); ``failed_fraction`` of the
     deployed sensors are failed (Γ may then be unobservable); ``close_start`` places two robots
     closer than d_n; ``unobservable`` then fails working sensors one at a time, at random,
-    until Γ no longer observes the targets (MODEL.md §6).
+    until Γ no longer observes the targets (MODEL.md §6); ``rho3``, ``w3`` turn on the
+    per-robot risk bound of MODEL.md §12.
     """
     base = PAPER_PARAMETERS[paper]
     h = PAPER_TYPES if paper_sensors else rng.normal(size=(rng.integers(2, 5), 2))
@@ -82,7 +86,8 @@ def random_problem(
 
     params = ProgramParameters(
         d_m=base["d_m"], d_n=base["d_n"], rho1=(base["rho1"],) * n_targets, rho2=base["rho2"],
-        w1=base["w1"], w2=base["w2"], horizon=horizon, delta_floor=0.01)
+        w1=base["w1"], w2=base["w2"], horizon=horizon, delta_floor=0.01, rho3=rho3, w3=w3,
+        failure_scale=failure_scale)
     team = TeamModel(sensors=sensors, gamma_deploy=gamma_deploy, transition=transition,
                      risk_c=risk_c, risk_sigma=risk_sigma, params=params, delta=delta,
                      risk_aware=risk_aware)
