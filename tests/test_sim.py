@@ -229,3 +229,21 @@ def test_the_streams_are_independent_children_of_the_seed():
         if generator is a.failures:
             expected = np.random.default_rng(child).random(4)[1:]
         assert np.array_equal(generator.random(3), expected)
+
+
+def test_a_run_that_diverges_stops_at_the_first_non_finite_state_and_keeps_the_steps_before():
+    from dataclasses import replace
+
+    from mjtrack.errors import DivergenceError
+
+    sc = short(steps=150)
+    # A_j = 1.1·I: the estimates run away until the measurement information w·exp(−λr)
+    # underflows to 0 and the filter's update is no longer finite
+    exploding = replace(sc, targets=tuple(replace(t, transition=1.1 * np.eye(2))
+                                          for t in sc.targets))
+    with pytest.raises(DivergenceError) as caught:
+        run_episode(exploding, controllers.create("hold", 2, 2))
+    error = caught.value
+    assert 0 < error.step < 150 and "not finite" in str(error)
+    assert error.log is not None and error.log.steps == error.step
+    assert np.all(np.isfinite(error.log.covariance)) and np.all(np.isfinite(error.log.estimate))

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjtrack.errors import DivergenceError
 from mjtrack.model.problem import StepProblem
 from mjtrack.scenario import Scenario
 from mjtrack.sim.log import LogHeader, State
@@ -20,13 +21,15 @@ from mjtrack.sim.world import World
 class Transition:
     """One control step: the observation x was planned on, the state after it, the failures
     it caused (robot, sensor type, target), the time the physics and failures took, and the
-    next observation (None once the episode is over)."""
+    next observation (None once the episode is over, or when the next filter step diverged:
+    then ``divergence`` says where)."""
 
     observation: Observation
     after: State
     failures: tuple[tuple[int, int, int], ...]
     physics_time: float
     next: Observation | None
+    divergence: DivergenceError | None = None
 
 
 class Environment:
@@ -69,9 +72,14 @@ class Environment:
         failures = tuple(self.task.after_step(self.world, self.streams))
         after = self._state(motion, motion_time)
         physics_time = time.perf_counter() - started
-        planned_on = self.observation
-        self.observation = None if self.done else self.task.observe(self.world, self.streams)
-        return Transition(planned_on, after, failures, physics_time, self.observation)
+        planned_on, self.observation, divergence = self.observation, None, None
+        if not self.done:
+            try:
+                self.observation = self.task.observe(self.world, self.streams)
+            except DivergenceError as error:
+                divergence = error
+        return Transition(planned_on, after, failures, physics_time, self.observation,
+                          divergence)
 
     def header(self, controller: str) -> LogHeader:
         """The log header of the episode since the last reset."""

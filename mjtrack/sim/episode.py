@@ -91,6 +91,8 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
             decision = decide(controller, problem)
             transition = env.step(decision.x)
             records.append(record(decision, transition))
+            if transition.divergence is not None:
+                raise transition.divergence
             problem = transition.next.problem if transition.next else None
             if progress is not None:
                 progress(len(records))
