@@ -342,3 +342,16 @@ def test_backend_choice_keeps_the_users_and_otherwise_matches_the_egl_probe(monk
     monkeypatch.setattr(gl.ctypes, "CDLL", no_library)
     assert gl.egl_hardware_devices() == 0
     assert gl.choose_backend({}) == "osmesa"
+
+
+def test_replay_compiles_the_logged_mjcf_not_todays_model_files(log):
+    from dataclasses import replace
+
+    from mjtrack.render.replay import Replay
+
+    option = '<option integrator="implicitfast">'
+    assert option in log.header.mjcf
+    edited = replace(log, header=replace(log.header, mjcf=log.header.mjcf.replace(
+        option, '<option timestep="0.004" integrator="implicitfast">')))
+    assert Replay(edited, FPS, 1.0, 0).world.model.opt.timestep == 0.004
+    assert Replay(log, FPS, 1.0, 0).world.model.opt.timestep == 0.002
