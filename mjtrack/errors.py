@@ -1,4 +1,5 @@
-"""The one exception that bad user input raises."""
+"""The exceptions the command line turns into one line and an exit status: bad user input
+(2), a run that went numerically wrong (1), no OpenGL backend (3)."""
 
 
 class InputError(ValueError):
@@ -12,6 +13,18 @@ class InputError(ValueError):
         self.field = field
         self.problem = problem
         super().__init__(f"{field}: {problem}" if field else problem)
+
+
+class DivergenceError(RuntimeError):
+    """A run stopped at the first non-finite state: ``step`` is the control step, ``quantity``
+    what stopped being finite (``Tr(P_1)``), and ``log`` the episode log of the steps before
+    it (None when there is none), which the command line still saves."""
+
+    def __init__(self, step: int, quantity: str, log=None):
+        self.step = step
+        self.quantity = quantity
+        self.log = log
+        super().__init__(f"the filter diverged at step {step}: {quantity} is not finite")
 
 
 class RenderBackendError(RuntimeError):

@@ -10,8 +10,8 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from mjtrack import limits, textio
 from mjtrack import validation as v
 from mjtrack.errors import InputError
 from mjtrack.model.problem import (
@@ -180,7 +180,12 @@ def bundled_names() -> list[str]:
 def resolve(name_or_path) -> Path:
     """A bundled scenario's name, or a path to a scenario file."""
     path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    try:
+        exists = path.exists()
+    except (OSError, ValueError) as error:
+        raise InputError("scenario", f"{str(name_or_path)[:80]!r} is not a usable path "
+                                     f"({error})") from None
+    if path.suffix in (".yaml", ".yml") or exists:
         if not path.is_file():
             raise InputError(str(path), "no such scenario file")
         return path
@@ -192,17 +197,18 @@ def resolve(name_or_path) -> Path:
 
 def load(name_or_path) -> Scenario:
     path = resolve(name_or_path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise InputError(str(path), f"is not valid YAML ({str(error).splitlines()[0]})"
-                         ) from None
-    return from_dict(data, default_name=path.stem)
+    return from_dict(textio.load_yaml(path), default_name=path.stem)
 
 
 def from_dict(data, default_name: str = "scenario") -> Scenario:
     data = v.require_mapping(data, "scenario")
     v.check_keys(data, "", required=TOP_REQUIRED, optional=TOP_OPTIONAL)
+    textio.check_size(data, "scenario")
+    limits.check_magnitudes(data, "", skip=("seed",))
+    for key, limit in (("sensors", limits.SENSOR_TYPES), ("robots", limits.ROBOTS),
+                       ("targets", limits.TARGETS)):
+        if isinstance(data[key], list):
+            limits.at_most(len(data[key]), limit, key, f"{len(data[key])} entries")
 
     sensors = _sensors(data["sensors"])
     names = [s.name for s in sensors]
@@ -214,6 +220,8 @@ def from_dict(data, default_name: str = "scenario") -> Scenario:
     timestep = v.number(data.get("timestep", 0.002), "timestep", positive=True)
     control_period = v.number(data.get("control_period", 0.1), "control_period", positive=True)
     ratio = control_period / timestep
+    limits.at_most(ratio, limits.SUBSTEPS, "timestep",
+                   f"control_period / timestep = {ratio:.3g} physics steps per control step")
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
         raise InputError("control_period", f"{control_period:g} is not a whole multiple of the "
                                            f"physics timestep {timestep:g}")
@@ -221,15 +229,18 @@ def from_dict(data, default_name: str = "scenario") -> Scenario:
     if np.any(arena[1] <= arena[0]):
         raise InputError("arena", "must be [[x_min, y_min], [x_max, y_max]] with min < max")
 
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise InputError(key, f"must be a string, got {v._kind(data[key])}")
     scenario = Scenario(
-        name=str(data.get("name", default_name)),
-        description=str(data.get("description", "")),
+        name=data.get("name", default_name),
+        description=data.get("description", ""),
         sensors=sensors, robots=robots, targets=targets, program=program,
         arena=(tuple(arena[0]), tuple(arena[1])),
         failure_scale=v.number(data.get("failure_scale", 1.0), "failure_scale",
                                nonnegative=True),
-        steps=v.integer(data.get("steps", 150), "steps", minimum=1),
-        seed=v.integer(data.get("seed", 0), "seed", minimum=0),
+        steps=v.integer(data.get("steps", 150), "steps", minimum=1, maximum=limits.STEPS),
+        seed=v.integer(data.get("seed", 0), "seed", minimum=0, maximum=limits.SEED),
         control_period=control_period, timestep=timestep,
         initial_cov=v.number(data.get("initial_cov", 1.0), "initial_cov", positive=True),
     )
@@ -265,6 +276,14 @@ def _sensors(value) -> tuple[SensorType, ...]:
     return tuple(out)
 
 
+def _lam_range(sensors, arena) -> None:
+    diagonal = float(np.linalg.norm(np.diff(np.asarray(arena), axis=0)))
+    for index, sensor in enumerate(sensors):
+        limits.at_most(sensor.lam * diagonal, limits.EXPONENT, f"sensors[{index}].lam",
+                       f"lam·(arena diagonal) = {sensor.lam * diagonal:.3g}, whose "
+                       f"e^(-lam·r) underflows,")
+
+
 def _robot(entry, where, names) -> Robot:
     entry = v.require_mapping(entry, where)
     v.check_keys(entry, where, required=("start", "sensors"))
@@ -273,7 +292,7 @@ def _robot(entry, where, names) -> Robot:
     if not isinstance(sensors, list):
         raise InputError(f"{where}.sensors", "must be a list of sensor names")
     for k, name in enumerate(sensors):
-        if name not in names:
+        if not isinstance(name, str) or name not in names:
             raise InputError(f"{where}.sensors[{k}]",
                              f"unknown sensor {name!r} (defined: {', '.join(names)})")
     if len(set(sensors)) != len(sensors):
@@ -312,7 +331,7 @@ def _target(entry, where) -> Target:
 def _path(entry, where) -> TargetPath:
     entry = v.require_mapping(entry, where)
     kind = entry.get("kind")
-    if kind not in PATH_KINDS:
+    if not isinstance(kind, str) or kind not in PATH_KINDS:
         raise InputError(f"{where}.kind", f"must be one of {', '.join(PATH_KINDS)}, got {kind!r}")
     spec = PATH_KINDS[kind]
     v.check_keys(entry, where, required=("kind", *spec["required"]), optional=spec["optional"])
@@ -326,6 +345,9 @@ def _path(entry, where) -> TargetPath:
     if "clockwise" in entry:
         out["clockwise"] = v.boolean(entry["clockwise"], f"{where}.clockwise")
     if "points" in entry:
+        if isinstance(entry["points"], list):
+            limits.at_most(len(entry["points"]), limits.WAYPOINTS, f"{where}.points",
+                           f"{len(entry['points'])} points")
         points = v.array(entry["points"], f"{where}.points", (None, DIM))
         if len(points) < 1:
             raise InputError(f"{where}.points", "must list at least one point")
@@ -344,6 +366,7 @@ def _program(entry, n_targets) -> Program:
     extra = ("risk_aware", "delta")
     v.check_keys(entry, "program", required=ProgramParameters.KEYS[:-1],
                  optional=("delta_floor", *extra))
+    v.integer(entry["horizon"], "program.horizon", minimum=1, maximum=limits.HORIZON)
     parameters = ProgramParameters.from_dict({k: entry[k] for k in entry if k not in extra},
                                              "program", n_targets)
     delta = entry.get("delta")
@@ -353,6 +376,16 @@ def _program(entry, n_targets) -> Program:
 
 
 def _check_geometry(scenario: Scenario) -> None:
+    """What depends on the run's length as well as the scenario: the bounds on steps and
+    physics steps, transitions that would overflow over the run, the robots' spacing and
+    start in the arena, and the targets' paths staying inside it."""
+    v.integer(scenario.steps, "steps", minimum=1, maximum=limits.STEPS)
+    limits.at_most(scenario.steps * scenario.substeps, limits.PHYSICS_STEPS, "steps",
+                   f"{scenario.steps} steps of {scenario.substeps} physics steps each")
+    periods = max(scenario.steps, scenario.program.parameters.horizon)
+    for j, target in enumerate(scenario.targets):
+        limits.check_growth(target.transition, periods, f"targets[{j}].A")
+    _lam_range(scenario.sensors, scenario.arena)
     starts = scenario.robot_starts()
     d_n = scenario.program.parameters.d_n
     for i in range(len(starts)):
@@ -367,6 +400,8 @@ def _check_geometry(scenario: Scenario) -> None:
             raise InputError(f"robots[{i}].start", "lies outside the arena")
     for j, target in enumerate(scenario.targets):
         lo, hi = path_extent(target, scenario.steps)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise InputError(f"targets[{j}].path", "is not finite over the run's steps")
         if np.any(lo < low) or np.any(hi > high):
             raise InputError(f"targets[{j}].path",
                              f"leaves the arena {np.asarray(scenario.arena).tolist()} within "

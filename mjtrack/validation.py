@@ -34,7 +34,11 @@ def check_keys(mapping: Mapping, field: str, *, required=(), optional=()) -> Non
 def number(value, field: str, *, positive=False, nonnegative=False) -> float:
     if isinstance(value, bool) or not isinstance(value, Real):
         raise InputError(field, f"must be a number, got {_kind(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise InputError(field, "must be a finite number, got an integer too large for one"
+                         ) from None
     if not np.isfinite(value):
         raise InputError(field, f"must be finite, got {value}")
     if positive and value <= 0:
@@ -44,7 +48,8 @@ def number(value, field: str, *, positive=False, nonnegative=False) -> float:
     return value
 
 
-def integer(value, field: str, *, minimum: int | None = None) -> int:
+def integer(value, field: str, *, minimum: int | None = None,
+            maximum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(field, f"must be an integer, got {_kind(value)}")
     if isinstance(value, float) and not (np.isfinite(value) and value.is_integer()):
@@ -52,6 +57,8 @@ def integer(value, field: str, *, minimum: int | None = None) -> int:
     value = int(value)
     if minimum is not None and value < minimum:
         raise InputError(field, f"must be an integer >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise InputError(field, f"{value} exceeds the limit of {maximum} (see README, Limits)")
     return value
 
 
@@ -66,9 +73,14 @@ def array(value, field: str, shape: tuple) -> np.ndarray:
 
     Booleans are refused where numbers belong: ``true`` in a position list is a typo, not 1.
     """
-    _check_leaves(value, field)
+    try:
+        _check_leaves(value, field)
+    except RecursionError:
+        raise InputError(field, "nests too deeply") from None
     try:
         out = np.array(value, dtype=float)
+    except OverflowError:
+        raise InputError(field, "holds an integer too large for a number") from None
     except ValueError:
         raise InputError(field, f"must be a regular array of shape {_shape_text(shape)}") from None
     if out.ndim != len(shape) or any(

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjtrack import limits, textio
 from mjtrack import validation as v
 from mjtrack.errors import InputError
 from mjtrack.model.gramian import (
@@ -382,28 +383,22 @@ class StepProblem:
 
     @classmethod
     def load(cls, path) -> "StepProblem":
-        return cls.from_dict(read_json(path))
+        """Read and validate a step file, within the bounds of :mod:`mjtrack.limits`."""
+        data = read_json(path)
+        limits.check_step_file(data)
+        problem = cls.from_dict(data)
+        for j, matrix in enumerate(problem.transition):
+            limits.check_growth(matrix, problem.params.horizon, f"targets.A[{j}]")
+        return problem
 
     def save(self, path) -> None:
         Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
 
 
 def read_json(path) -> object:
-    """Decode a JSON file, turning every way it can fail into an InputError."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise InputError(str(path), f"cannot be read ({error.strerror})") from None
-    try:
-        return json.loads(text, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as error:
-        raise InputError(str(path), f"is not valid JSON ({error.msg} at line {error.lineno})"
-                         ) from None
-
-
-def _refuse_constant(name: str):
-    raise InputError("step file", f"holds {name}, which is not a finite number")
+    """Decode a JSON file, turning every way it can fail into an InputError
+    (:func:`mjtrack.textio.load_json`: encoding, NaN, duplicate keys, depth, size)."""
+    return textio.load_json(path)
 
 
 def check_risk_peak(c: np.ndarray, sigma: np.ndarray, field_name: str) -> None:

@@ -1,0 +1,131 @@
+"""The bounds that keep every command finite in memory and time, checked before anything is
+allocated. Each is far beyond what a study of the paper's kind uses (its runs have 150 steps,
+2–4 robots, 2 targets, 3 sensor types, horizon 1, 50 physics steps per control step), and
+README's "Limits and exit statuses" states them."""
+
+import numpy as np
+
+from mjtrack.errors import InputError
+
+STEPS = 100_000
+"""Control steps of one run (``steps``, ``--steps``)."""
+HORIZON = 100
+"""The SOG's horizon T."""
+ROBOTS = 200
+"""Team size N."""
+TARGETS = 100
+"""Targets M."""
+SENSOR_TYPES = 50
+"""Sensor types U."""
+WAYPOINTS = 10_000
+"""Points of one ``waypoints`` path."""
+SUBSTEPS = 10_000
+"""Physics steps per control step (control_period / timestep)."""
+PHYSICS_STEPS = 100_000_000
+"""Physics steps of a whole run (steps × substeps)."""
+SEED = 2**63 - 1
+"""The largest seed."""
+SEEDS = 10_000
+"""Runs per arm of an ensemble (``--seeds``)."""
+WORKERS = 1024
+"""Local worker processes (``--workers``)."""
+DELTAS = 1000
+"""Fixed Δ values of a trade-off study (``--deltas``)."""
+MAGNITUDE = 1e9
+"""The largest absolute value of any number in a scenario (its seed excepted) or a step file:
+coordinates (metres), covariances (m²), weights, bounds. Beyond it the products and squares
+the filter and the program form leave double precision."""
+GROWTH = 1e6
+"""The most a target's transition A_j may scale its state over a run, ρ(A_j)^steps: beyond
+it the filter's covariance leaves double precision."""
+EXPONENT = 300.0
+"""The largest λ·r across the arena: w·e^{−λr} must stay a representable number."""
+VIDEO_SIDE = 7680
+"""A video's largest width or height in pixels (8K)."""
+VIDEO_PIXELS = 7680 * 4320
+"""A video's largest width × height."""
+FPS = (1.0, 240.0)
+"""Frames per second of a video."""
+SPEED = (1e-3, 1e4)
+"""Simulated seconds per video second."""
+TRAIL = 10_000
+"""Control steps of trail behind each body in a video."""
+FRAMES = 1_000_000
+"""Frames of one video."""
+FILE_BYTES = 64 * 2**20
+"""The largest scenario or step file read."""
+ITEMS = 1_000_000
+"""Values in one decoded file, aliases expanded (a YAML alias counts what it repeats)."""
+DEPTH = 32
+"""Nesting depth of a decoded file."""
+DIGITS = 30
+"""Digits of an integer in a file (a 400-digit integer is no count and no coordinate)."""
+
+
+def check_magnitudes(value, field: str, skip=()) -> None:
+    """Refuse any finite number under ``value`` (nested mappings and lists) whose absolute
+    value exceeds :data:`MAGNITUDE`; non-numbers, NaN and infinity are left to the field's own
+    validation. Keys in ``skip`` (at the top level) are not looked at."""
+    stack = [(value, field)]
+    while stack:
+        node, where = stack.pop()
+        if isinstance(node, dict):
+            stack.extend((item, f"{where}.{key}" if where else str(key))
+                         for key, item in node.items() if not (where == field and key in skip))
+        elif isinstance(node, list | tuple):
+            stack.extend((item, f"{where}[{k}]") for k, item in enumerate(node))
+        elif isinstance(node, int | float) and not isinstance(node, bool):
+            try:
+                size = abs(float(node))
+            except OverflowError:
+                size = float("inf")
+            if size != size or (size == float("inf") and isinstance(node, float)):
+                continue
+            if size > MAGNITUDE:
+                raise InputError(where, f"{node:.3g} exceeds the limit of {MAGNITUDE:g} in "
+                                        "absolute value (see README, Limits)")
+
+
+def check_growth(matrix, periods: int, field: str) -> None:
+    """Refuse a transition A_j (p×p) whose spectral radius ρ makes ρ^periods exceed
+    :data:`GROWTH`: over that many steps the state and covariance it propagates would
+    overflow."""
+    radius = float(np.max(np.abs(np.linalg.eigvals(np.asarray(matrix, dtype=float)))))
+    if radius > 1.0 and periods * np.log(radius) > np.log(GROWTH):
+        raise InputError(field, f"spectral radius {radius:.4g} grows the state by "
+                                f"{radius:.4g}^{periods} over {periods} steps, beyond the limit "
+                                f"of {GROWTH:g} (see README, Limits)")
+
+
+def at_most(value, limit, field: str, what: str = "") -> None:
+    """Refuse ``value`` above ``limit`` with a line that states the limit."""
+    if value > limit:
+        raise InputError(field, f"{what or f'{value:g}'} exceeds the limit of {limit:g} "
+                                "(see README, Limits)")
+
+
+def within(value, bounds: tuple[float, float], field: str) -> None:
+    low, high = bounds
+    if not low <= value <= high:
+        raise InputError(field, f"must be between {low:g} and {high:g} (see README, Limits), "
+                                f"got {value:g}")
+
+
+def check_step_file(data) -> None:
+    """The bounds on a decoded ``mjtrack-step/1`` document, before it is validated: team size,
+    targets, sensor types, horizon, and every number's magnitude."""
+    if not isinstance(data, dict):
+        return
+    check_magnitudes(data, "")
+    for key, inner, limit in (("robots", None, ROBOTS), ("targets", "mean", TARGETS),
+                              ("sensors", "h", SENSOR_TYPES)):
+        value = data.get(key)
+        if inner is not None:
+            value = value.get(inner) if isinstance(value, dict) else None
+        if isinstance(value, list):
+            at_most(len(value), limit, f"{key}.{inner}" if inner else key,
+                    f"{len(value)} entries")
+    params = data.get("params")
+    horizon = params.get("horizon") if isinstance(params, dict) else None
+    if isinstance(horizon, int | float) and not isinstance(horizon, bool):
+        at_most(horizon, HORIZON, "params.horizon")
