@@ -8,17 +8,21 @@ evaluates the answer exactly and settles the status the same way for every contr
 
 import abc
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
 
 from mjtrack.model.problem import RESULT_FORMAT, Evaluation, StepProblem
+from mjtrack.textio import jsonable
 
-STATUSES = ("solver_error", "infeasible_start", "unobservable", "max_iterations", "optimal")
+STATUSES = ("controller_error", "solver_error", "infeasible_start", "unobservable",
+            "max_iterations", "optimal")
 """The answer statuses of STEP_FORMAT.md, in priority order: the first that applies wins."""
 
 SPACING_TOLERANCE = 1e-9
+MOVE_TOLERANCE = 1e-7
+"""How far past the move limit an x may lie (relative to max(1, d_m)) and still count as on it."""
 
 
 @dataclass(frozen=True)
@@ -32,9 +36,22 @@ class Solution:
     diagnostics: dict = field(default_factory=dict)
 
 
+def answer(controller: str, status: str | None, x: np.ndarray, evaluation: Evaluation,
+           **extra) -> dict:
+    """STEP_FORMAT.md's answer object: the format, who answered, the status, x and the answer
+    fields evaluated exactly at x, then ``extra`` (solve time, iterations, ...) where not None.
+    The one place the answer's fields are put together."""
+    out = {"format": RESULT_FORMAT, "controller": controller, "status": status,
+           "x": np.asarray(x).tolist()}
+    out.update(evaluation.to_json())
+    out.update({key: value for key, value in extra.items() if value is not None})
+    return out
+
+
 @dataclass(frozen=True)
 class StepResult:
-    """One answer: x and exactly the answer fields of STEP_FORMAT.md."""
+    """One answer: x and exactly the answer fields of STEP_FORMAT.md; ``error`` says why the
+    status is ``controller_error`` ('' otherwise)."""
 
     x: np.ndarray
     status: str
@@ -43,22 +60,18 @@ class StepResult:
     iterations: int = 0
     setup_time_s: float | None = None
     diagnostics: dict = field(default_factory=dict)
+    error: str = ""
 
     def to_json(self, controller: str) -> dict:
-        out = {"format": RESULT_FORMAT, "controller": controller, "status": self.status,
-               "x": self.x.tolist()}
-        out.update(self.evaluation.to_json())
-        out["solve_time_s"] = self.solve_time_s
-        out["iterations"] = self.iterations
-        if self.setup_time_s is not None:
-            out["setup_time_s"] = self.setup_time_s
-        if self.diagnostics:
-            out["diagnostics"] = self.diagnostics
-        return out
+        return answer(controller, self.status, self.x, self.evaluation,
+                      solve_time_s=self.solve_time_s, iterations=self.iterations,
+                      setup_time_s=self.setup_time_s, diagnostics=self.diagnostics or None,
+                      error=self.error or None)
 
 
 def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> str:
-    """The first status of :data:`STATUSES` that applies to this answer."""
+    """The first status of :data:`STATUSES` after ``controller_error`` that applies to an
+    admissible answer."""
     if solution.solver_error:
         return "solver_error"
     if (problem.spacing_violation(problem.robots) > SPACING_TOLERANCE
@@ -69,6 +82,22 @@ def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> st
     if solution.max_iterations:
         return "max_iterations"
     return "optimal"
+
+
+def inadmissible(problem: StepProblem, x) -> str:
+    """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
+    try:
+        x = np.asarray(x, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        return f"x is not an array of numbers (got {_kind(x)})"
+    if x.shape != problem.robots.shape:
+        return f"x has shape {x.shape}, expected {problem.robots.shape}"
+    if not np.all(np.isfinite(x)):
+        return "x holds NaN or infinity"
+    excess = float(problem.move_excess(x).max())
+    if excess > MOVE_TOLERANCE * max(1.0, problem.params.d_m):
+        return f"x breaks the move limit d_m = {problem.params.d_m:g} by {excess:.3g}"
+    return ""
 
 
 def hold_position(problem: StepProblem) -> np.ndarray:
@@ -103,21 +132,92 @@ class Controller(abc.ABC):
         """Forget anything carried between steps (warm starts); called at an episode's start."""
 
     def plan(self, problem: StepProblem) -> StepResult:
+        """Solve ``problem`` and answer for it, trusting nothing the controller returns: a
+        solve that raises (SystemExit included), returns something other than an admissible
+        x, or changes the problem it was given gets ``controller_error``, x = x0 and the
+        message in ``error``; diagnostics that are not JSON data are replaced by a note."""
         if problem.n_robots != self.n_robots or problem.n_targets != self.n_targets:
             raise ValueError(
                 f"{self.name} was built for N={self.n_robots}, M={self.n_targets}; the problem "
                 f"has N={problem.n_robots}, M={problem.n_targets}")
+        snapshot = _snapshot(problem)
         start = time.perf_counter()
-        solution = self.solve(problem)
+        try:
+            solution = self.solve(problem)
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plug-in's fault is reported
+            solution, error = None, f"solve raised {type(exc).__name__}: {exc}"
+        else:
+            error = ""
         elapsed = time.perf_counter() - start
+        if _snapshot(problem) != snapshot:
+            error = "solve changed the problem it was given"
+            problem = _restore(problem, snapshot)
+        if not error:
+            try:
+                return self._answer(problem, solution, elapsed)
+            except Exception as exc:  # noqa: BLE001 - a malformed Solution is reported
+                error = f"{type(exc).__name__}: {exc}"
+        x0 = hold_position(problem)
+        return StepResult(x=x0, status="controller_error", solve_time_s=elapsed,
+                          evaluation=problem.evaluate(x0), setup_time_s=self.setup_time_s,
+                          error=error[:2000])
+
+    def _answer(self, problem: StepProblem, solution, elapsed: float) -> StepResult:
+        if not isinstance(solution, Solution):
+            raise TypeError(f"solve returned {_kind(solution)}, not a Solution")
+        reason = inadmissible(problem, solution.x)
+        if reason:
+            raise ValueError(reason)
         x = np.array(solution.x, dtype=float)
-        return StepResult(x=x, status=settle_status(problem, x, solution), solve_time_s=elapsed,
-                          evaluation=problem.evaluate(x), iterations=solution.iterations,
-                          setup_time_s=self.setup_time_s, diagnostics=solution.diagnostics)
+        iterations = solution.iterations
+        if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer):
+            raise TypeError(f"iterations must be an integer, got {_kind(iterations)}")
+        flags = replace(solution, solver_error=bool(solution.solver_error),
+                        max_iterations=bool(solution.max_iterations))
+        try:
+            diagnostics = jsonable(dict(solution.diagnostics))
+        except (TypeError, ValueError, RecursionError) as exc:
+            diagnostics = {"error": f"diagnostics are not JSON data ({exc})"}
+        return StepResult(x=x, status=settle_status(problem, x, flags), solve_time_s=elapsed,
+                          evaluation=problem.evaluate(x), iterations=int(iterations),
+                          setup_time_s=self.setup_time_s, diagnostics=diagnostics)
+
+
+def _kind(value) -> str:
+    if value is None:
+        return "None"
+    if isinstance(value, str):
+        return f"the string {value[:40]!r}"
+    return f"a {type(value).__name__}"
+
+
+_FIELDS = ("gamma", "gamma_deploy", "robots", "target_mean", "target_cov", "transition",
+           "risk_c", "risk_sigma", "x_start")
+
+
+def _snapshot(problem: StepProblem) -> tuple:
+    """What a solve must leave as it found it: every field of the problem, by value."""
+    arrays = [getattr(problem, name) for name in _FIELDS]
+    arrays += [problem.sensors.h, problem.sensors.w, problem.sensors.lam]
+    return (tuple(None if a is None else (a.shape, a.dtype.str, a.tobytes()) for a in arrays),
+            replace(problem.params), problem.delta, problem.risk_aware)
+
+
+def _restore(problem: StepProblem, snapshot: tuple) -> StepProblem:
+    """The problem as it was before a solve changed it."""
+    from mjtrack.model.sensors import SensorCatalogue
+
+    arrays, params, delta, risk_aware = snapshot
+    values = [None if a is None else np.frombuffer(a[2], dtype=a[1]).reshape(a[0]).copy()
+              for a in arrays]
+    fields = dict(zip(_FIELDS, values[:len(_FIELDS)], strict=True))
+    h, w, lam = values[len(_FIELDS):]
+    return StepProblem(sensors=SensorCatalogue(h=h, w=w, lam=lam), params=params, delta=delta,
+                       risk_aware=risk_aware, **fields)
 
 
 class HoldController(Controller):
-    """Stays where it is: x = x0. A baseline, and what the simulator falls back to."""
+    """Stays where it is: x = x0. A baseline."""
 
     name = "hold"
 

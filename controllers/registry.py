@@ -4,7 +4,7 @@ group ``mjtrack.controllers``, and any class given as ``package.module:Class``."
 import importlib
 from importlib.metadata import entry_points
 
-from mjtrack.errors import InputError
+from mjtrack.errors import ControllerError, InputError
 
 from .base import Controller
 
@@ -26,12 +26,14 @@ def names() -> list[str]:
 
 def _load(target: str, label: str) -> type[Controller]:
     module_name, _, attribute = target.partition(":")
+    if not module_name or not attribute:
+        raise InputError("controller", f"{label}: expected package.module:Class")
     try:
         module = importlib.import_module(module_name)
-    except ImportError as error:
-        raise InputError("controller", f"{label}: cannot import {module_name!r} ({error})"
-                         ) from None
-    cls = getattr(module, attribute, None)
+        cls = getattr(module, attribute, None)
+    except (Exception, SystemExit) as error:  # noqa: BLE001 - a plug-in's import is untrusted
+        raise InputError("controller", f"{label}: cannot import {module_name!r} "
+                                       f"({type(error).__name__}: {error})") from None
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise InputError("controller",
                          f"{label}: {target!r} is not a subclass of mjtrack.controllers.Controller")
@@ -51,5 +53,17 @@ def get(name: str) -> type[Controller]:
                                    f"{', '.join(names())}, or package.module:Class")
 
 
+def build(cls: type[Controller], n_robots: int, n_targets: int, label: str = "",
+          **options) -> Controller:
+    """``cls(n_robots, n_targets, **options)``; a constructor that raises or calls sys.exit
+    becomes one ControllerError naming the controller."""
+    try:
+        return cls(n_robots, n_targets, **options)
+    except (Exception, SystemExit) as error:  # noqa: BLE001 - a plug-in's __init__ is untrusted
+        raise ControllerError(f"controller {label or cls.__name__}: building it for N="
+                              f"{n_robots}, M={n_targets} failed ({type(error).__name__}: "
+                              f"{error})") from None
+
+
 def create(name: str, n_robots: int, n_targets: int, **options) -> Controller:
-    return get(name)(n_robots, n_targets, **options)
+    return build(get(name), n_robots, n_targets, name, **options)

@@ -1,32 +1,74 @@
-"""The ``mjtrack`` command line: headless runs, videos, step files, scenarios."""
+"""The ``mjtrack`` command line: headless runs, videos, step files, scenarios.
+
+Every command either does its job or prints one line ``mjtrack: error: …`` and exits with
+2 (bad input), 1 (a failure other than input: a controller that could not be built or gave
+no admissible answer, a run that diverged), 3 (no OpenGL backend) or 130 (interrupted).
+Given several files or log folders, each gets its answer or its line and the exit status is
+the worst of them. Nothing a dependency prints reaches standard output, which carries only
+mjtrack's own output (JSON answers, one per line, for ``step-eval`` and ``solve-step``).
+"""
 
 import argparse
-import json
+import os
 import sys
+import warnings
 
 import numpy as np
 
+from mjtrack import limits, outputs
 from mjtrack import scenario as scenarios
-from mjtrack.errors import InputError, RenderBackendError
-from mjtrack.model.problem import RESULT_FORMAT, StepProblem
+from mjtrack import validation as v
+from mjtrack.errors import ControllerError, DivergenceError, InputError, RenderBackendError
+from mjtrack.model.problem import StepProblem
+from mjtrack.textio import dumps
 
+EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
 EXIT_NO_RENDERER = 3
+EXIT_INTERRUPTED = 130
+
+_stdout = sys.stdout
+"""Where :func:`say` writes: standard output as it was when the command started."""
+
+
+def say(text: str) -> None:
+    """mjtrack's own output, on standard output (which dependencies cannot reach)."""
+    print(text, file=_stdout, flush=True)
 
 
 def _fail(message: str) -> None:
-    print(f"mjtrack: error: {message}", file=sys.stderr)
+    print(f"mjtrack: error: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
 
 
 def _is_step_file(name: str) -> bool:
     return name.endswith(".json")
 
 
+def each(items, job) -> int:
+    """Run ``job(item)`` for every item; a failing one gets its line (named by the item) and
+    the others still run. Returns the worst exit status."""
+    worst = 0
+    for item in items:
+        try:
+            status = job(item) or 0
+        except InputError as error:
+            _fail(f"{item}: {error}")
+            status = EXIT_BAD_INPUT
+        except RenderBackendError:
+            raise
+        except Exception as error:  # noqa: BLE001 - one failure must not lose the others
+            _debug_traceback()
+            _fail(f"{item}: {_describe_error(error)}")
+            status = EXIT_FAILURE
+        worst = max(worst, status)
+    return worst
+
+
 def cmd_scenarios(args) -> int:
     for name in scenarios.bundled_names():
         sc = scenarios.load(name)
-        print(f"{name:14s} N={sc.n_robots} M={sc.n_targets} steps={sc.steps}  "
-              f"{' '.join(sc.description.split())[:90]}")
+        say(f"{name:14s} N={sc.n_robots} M={sc.n_targets} steps={sc.steps}  "
+            f"{' '.join(sc.description.split())[:90]}")
     return 0
 
 
@@ -46,53 +88,31 @@ def _describe(problem: StepProblem, title: str) -> str:
     return "\n".join(lines)
 
 
+def _check_one(name: str) -> int:
+    if _is_step_file(name):
+        say(_describe(StepProblem.load(name), f"{name}: a valid mjtrack-step/1 file"))
+        return 0
+    sc = scenarios.load(name)
+    problem = sc.step_problem(sc.robot_starts(), sc.gamma_deploy(), sc.target_starts(),
+                              np.tile(sc.initial_cov * np.eye(2), (sc.n_targets, 1, 1)))
+    say(_describe(problem, f"{name}: a valid scenario '{sc.name}', {sc.steps} steps, "
+                           f"seed {sc.seed}"))
+    return 0
+
+
 def cmd_check(args) -> int:
-    status = 0
-    for name in args.files:
-        try:
-            if _is_step_file(name):
-                print(_describe(StepProblem.load(name), f"{name}: a valid mjtrack-step/1 file"))
-            else:
-                sc = scenarios.load(name)
-                problem = sc.step_problem(sc.robot_starts(), sc.gamma_deploy(),
-                                          sc.target_starts(),
-                                          np.tile(sc.initial_cov * np.eye(2),
-                                                  (sc.n_targets, 1, 1)))
-                print(_describe(problem, f"{name}: a valid scenario '{sc.name}', "
-                                         f"{sc.steps} steps, seed {sc.seed}"))
-        except InputError as error:
-            _fail(f"{name}: {error}")
-            status = EXIT_BAD_INPUT
-    return status
-
-
-def answer_json(problem: StepProblem, x, controller: str, status, extra: dict) -> dict:
-    """STEP_FORMAT.md's answer object, evaluated exactly at x."""
-    out = {"format": RESULT_FORMAT, "controller": controller, "status": status,
-           "x": np.asarray(x).tolist()}
-    out.update(problem.evaluate(x).to_json())
-    out.update(extra)
-    return out
-
-
-def each_step_file(files, outcome: dict):
-    """Yield (name, StepProblem) of each valid file; a bad one gets its one-line error and
-    sets ``outcome["status"]`` to 2, and the others are still read."""
-    for name in files:
-        try:
-            problem = StepProblem.load(name)
-        except InputError as error:
-            _fail(f"{name}: {error}")
-            outcome["status"] = EXIT_BAD_INPUT
-            continue
-        yield name, problem
+    return each(args.files, _check_one)
 
 
 def cmd_step_eval(args) -> int:
-    outcome = {"status": 0}
-    for name, problem in each_step_file(args.files, outcome):
-        print(json.dumps(answer_json(problem, problem.robots, "x0", None, {"file": name})))
-    return outcome["status"]
+    from mjtrack.controllers.base import answer
+
+    def evaluate(name):
+        problem = StepProblem.load(name)
+        say(dumps(answer("x0", None, problem.robots, problem.evaluate(problem.robots),
+                         file=name)))
+
+    return each(args.files, evaluate)
 
 
 def cmd_controllers(args) -> int:
@@ -101,26 +121,39 @@ def cmd_controllers(args) -> int:
     for name in controllers.names():
         try:
             cls = controllers.get(name)
-            doc = (cls.__doc__ or "").strip().splitlines()[0]
+            doc = ((cls.__doc__ or "").strip().splitlines() or [""])[0]
         except InputError as error:
             doc = f"(unavailable: {error.problem})"
-        print(f"{name:8s} {doc}")
+        say(f"{name:8s} {doc}")
     return 0
 
 
 def cmd_solve_step(args) -> int:
+    """Each file is answered by a controller built for it alone, so that its answer depends on
+    the file and never on the files before it."""
     from mjtrack import controllers
+    from mjtrack.controllers.registry import build
 
     cls = controllers.get(args.controller)
-    outcome = {"status": 0}
-    built: dict = {}
-    for _, problem in each_step_file(args.files, outcome):
-        size = (problem.n_robots, problem.n_targets)
-        if size not in built:
-            built[size] = cls(*size)
-        result = built[size].plan(problem)
-        print(json.dumps(result.to_json(args.controller)), flush=True)
-    return outcome["status"]
+
+    def solve(name):
+        problem = StepProblem.load(name)
+        controller = build(cls, problem.n_robots, problem.n_targets, args.controller)
+        result = controller.plan(problem)
+        say(dumps(result.to_json(args.controller)))
+        if result.status == "controller_error":
+            _fail(f"{name}: controller {args.controller}: {result.error}")
+            return EXIT_FAILURE
+        return 0
+
+    return each(args.files, solve)
+
+
+def run_folder(sc, controller: str) -> str:
+    """The default output folder name of a run: ``<scenario>-<controller>[-no-risk]-<seed>``,
+    made a safe file name."""
+    return outputs.safe_name(f"{sc.name}-{controller}{'' if sc.program.risk_aware else '-no-risk'}"
+                             f"-{sc.seed}")
 
 
 def cmd_run(args) -> int:
@@ -129,44 +162,74 @@ def cmd_run(args) -> int:
     from tqdm import tqdm
 
     from mjtrack import controllers
-    from mjtrack.plots import save_figures
+    from mjtrack.controllers.registry import build
     from mjtrack.sim.episode import run_episode
 
+    seed = None if args.seed is None else v.integer(args.seed, "--seed", minimum=0,
+                                                    maximum=limits.SEED)
+    steps = None if args.steps is None else v.integer(args.steps, "--steps", minimum=1,
+                                                      maximum=limits.STEPS)
     sc = scenarios.load(args.scenario).with_options(
-        risk_aware=False if args.no_risk else None, seed=args.seed, steps=args.steps)
+        risk_aware=False if args.no_risk else None, seed=seed, steps=steps)
+    if args.dump_step is not None and not 0 <= args.dump_step < sc.steps:
+        raise InputError("--dump-step", f"must be a step in 0..{sc.steps - 1}")
+    video = None
+    if args.render is not None:
+        from mjtrack.render.video import check_options
+
+        video = video_options(args)
+        check_options(panes=1, **video)
+    out = Path(args.out) if args.out else Path("renders") / run_folder(sc, args.controller)
+    outputs.writable_folder(out, "--out")
+    render_to = Path(args.render) if args.render else out.with_name(out.name + ".mp4")
+    if video is not None:
+        outputs.writable_file(render_to, "--render")
     cls = controllers.get(args.controller)
-    controller = cls(sc.n_robots, sc.n_targets)
-    out = Path(args.out or f"renders/{sc.name}-{args.controller.replace(':', '_')}"
-                           f"{'' if sc.program.risk_aware else '-no-risk'}-{sc.seed}")
-    with tqdm(total=sc.steps, unit="step", desc=sc.name, disable=args.quiet) as bar:
-        log = run_episode(sc, controller, args.controller, progress=lambda _: bar.update(1))
-    log.save(out)
-    save_figures(log, out)
-    if args.dump_step is not None:
-        if not 0 <= args.dump_step < log.steps:
-            raise InputError("--dump-step", f"must be a step in 0..{log.steps - 1}")
-        log.step_problem(args.dump_step).save(out / f"step-{args.dump_step:04d}.json")
+    controller = build(cls, sc.n_robots, sc.n_targets, args.controller)
+
+    try:
+        with tqdm(total=sc.steps, unit="step", desc=sc.name, disable=args.quiet) as bar:
+            log = run_episode(sc, controller, args.controller, progress=lambda _: bar.update(1))
+    except DivergenceError as error:
+        if error.log is not None:
+            _save_run(error.log, out, args)
+            say(f"the {error.log.steps} steps before it: log, summary and plots in {out}/")
+        raise
+    _save_run(log, out, args)
     summary = log.summary()
-    print(f"{'interrupted after' if log.interrupted else 'ran'} {log.steps} steps: "
-          f"{summary['failures']} sensor failures, final Δ = {summary['final_delta']:.4g}, "
-          f"mean team Tr(P) = {summary['mean_trace_P']:.4g}, "
-          f"median solve {1e3 * (summary['solve_time_median_s'] or 0):.2f} ms")
-    print(f"log, summary and plots in {out}/")
-    if args.render is not None and log.steps:
+    say(f"{'interrupted after' if log.interrupted else 'ran'} {log.steps} steps: "
+        f"{summary['failures']} sensor failures, final Δ = {_number(summary['final_delta'])}, "
+        f"mean team Tr(P) = {_number(summary['mean_trace_P'])}, "
+        f"median solve {_number(1e3 * (summary['solve_time_median_s'] or 0), '.2f')} ms")
+    say(f"log, summary and plots in {out}/")
+    if log.interrupted:
+        return EXIT_INTERRUPTED
+    if video is not None and log.steps:
         from mjtrack.render import EpisodeVideo
 
-        video = EpisodeVideo([log], **video_options(args))
-        _write_video(video, Path(args.render or f"{out}.mp4"), args.quiet)
-    return 130 if log.interrupted else 0
+        _write_video(EpisodeVideo([log], **video), render_to, args.quiet)
+    return 0
+
+
+def _save_run(log, out, args) -> None:
+    from mjtrack.plots import save_figures
+
+    log.save(out)
+    save_figures(log, out)
+    if args.dump_step is not None and args.dump_step < log.steps:
+        log.step_problem(args.dump_step).save(out / f"step-{args.dump_step:04d}.json")
+
+
+def _number(value, spec: str = ".4g") -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def parse_size(text: str) -> tuple[int, int]:
     """``WIDTHxHEIGHT`` in pixels."""
-    try:
-        width, height = (int(part) for part in text.lower().split("x"))
-    except ValueError:
-        raise InputError("--size",
-                         f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() and len(p.strip()) <= 6 for p in parts):
+        raise InputError("--size", f"expected WIDTHxHEIGHT such as 1280x720, got {text[:40]!r}")
+    width, height = (int(part) for part in parts)
     return width, height
 
 
@@ -184,39 +247,56 @@ def _write_video(video, out, quiet: bool) -> None:
     with tqdm(total=video.n_frames, unit="frame", desc=out.name, disable=quiet) as bar:
         video.write(out, progress=lambda _: bar.update(1))
     elapsed = time.perf_counter() - started
-    print(f"video {out}: {video.n_frames} frames, {video.size[0]}x{video.size[1]}, "
-          f"rendered in {elapsed:.1f} s ({video.n_frames / elapsed:.1f} frames/s)")
+    say(f"video {out}: {video.n_frames} frames, {video.size[0]}x{video.size[1]}, "
+        f"rendered in {elapsed:.1f} s ({video.n_frames / max(elapsed, 1e-9):.1f} frames/s)")
+
+
+def load_log(folder):
+    """The episode log in ``folder``; whatever is wrong with it is one InputError."""
+    from pathlib import Path
+
+    from mjtrack.sim.log import EpisodeLog
+
+    if not (Path(folder) / "episode.npz").is_file():
+        raise InputError("LOG_DIR", f"{folder} holds no episode log (episode.npz); "
+                                    "write one with 'mjtrack run'")
+    try:
+        return EpisodeLog.load(folder)
+    except InputError:
+        raise
+    except Exception as error:  # noqa: BLE001 - a corrupt or foreign file is bad input
+        raise InputError("LOG_DIR", f"{folder} holds no readable episode log "
+                                    f"({_describe_error(error)})") from None
 
 
 def cmd_render(args) -> int:
     from pathlib import Path
 
     from mjtrack.render import EpisodeVideo
-    from mjtrack.sim.log import EpisodeLog
+    from mjtrack.render.video import check_options
 
     options = video_options(args)
-
-    def load(folder):
-        if not (Path(folder) / "episode.npz").is_file():
-            raise InputError("LOG_DIR", f"{folder} holds no episode log (episode.npz); "
-                                        "write one with 'mjtrack run'")
-        return EpisodeLog.load(folder)
-
     folders = [Path(folder) for folder in args.logs]
     if args.side_by_side:
         if len(folders) != 2:
             raise InputError("--side-by-side", f"needs two LOG_DIRs, got {len(folders)}")
+        check_options(panes=2, **options)
         out = Path(args.out or folders[0].parent / f"{folders[0].name}-vs-{folders[1].name}.mp4")
-        video = EpisodeVideo([load(f) for f in folders], labels=args.labels, **options)
+        outputs.writable_file(out, "--out")
+        video = EpisodeVideo([load_log(f) for f in folders], labels=args.labels, **options)
         _write_video(video, out, args.quiet)
         return 0
     if args.out and len(folders) > 1:
         raise InputError("--out", "names one video; give one LOG_DIR or use --side-by-side")
-    for folder in folders:
+    check_options(panes=1, **options)
+
+    def render(folder):
         out = Path(args.out or folder.with_name(folder.name + ".mp4"))
-        _write_video(EpisodeVideo([load(folder)], labels=args.labels, **options), out,
+        outputs.writable_file(out, "--out")
+        _write_video(EpisodeVideo([load_log(folder)], labels=args.labels, **options), out,
                      args.quiet)
-    return 0
+
+    return each(folders, render)
 
 
 def cmd_reproduce(args) -> int:
@@ -225,6 +305,23 @@ def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
     from mjtrack.experiments.reproduce import Reproduction
+    from mjtrack.render.video import check_options
+
+    if args.seeds is not None:
+        v.integer(args.seeds, "--seeds", minimum=1, maximum=limits.SEEDS)
+    if args.workers is not None:
+        v.integer(args.workers, "--workers", minimum=1, maximum=limits.WORKERS)
+    if args.steps is not None:
+        v.integer(args.steps, "--steps", minimum=1, maximum=limits.STEPS)
+    if args.deltas is not None:
+        limits.at_most(len(args.deltas), limits.DELTAS, "--deltas", f"{len(args.deltas)} values")
+        for delta in args.deltas:
+            limits.within(delta, (1e-9, limits.MAGNITUDE), "--deltas")
+    if args.dask is not None:
+        outputs.check_dask_address(args.dask)
+    size = parse_size(args.size)
+    check_options(fps=30.0, size=size, trail=40, speed=1.0, panes=2)
+    outputs.writable_folder(args.out, "--out")
 
     def bar(part, total):
         return tqdm(total=total, unit="frame" if part.endswith("video") else "run",
@@ -233,23 +330,23 @@ def cmd_reproduce(args) -> int:
     started = time.perf_counter()
     reproduction = Reproduction(args.out, seeds=args.seeds, workers=args.workers,
                                 dask=args.dask, steps=args.steps, deltas=args.deltas,
-                                video_size=parse_size(args.size), progress=bar)
+                                video_size=size, progress=bar, say=say)
     summary = reproduction.run(args.experiments)
     for experiment in ("exp1", "exp2"):
         for arm, figures in summary.get(experiment, {}).items():
-            print(f"{experiment} {arm:10s}: {figures['seeds']} runs, failures "
-                  f"{_stat(figures['failures'])}, final Δ {_stat(figures['final_delta'])}, "
-                  f"mean Tr(P) {_stat(figures['mean_trace_P'])}, distance "
-                  f"{_stat(figures['mean_distance'])}, unobservable in "
-                  f"{figures['unobservable_runs']}")
+            say(f"{experiment} {arm:10s}: {figures['seeds']} runs, failures "
+                f"{_stat(figures['failures'])}, final Δ {_stat(figures['final_delta'])}, "
+                f"mean Tr(P) {_stat(figures['mean_trace_P'])}, distance "
+                f"{_stat(figures['mean_distance'])}, unobservable in "
+                f"{figures['unobservable_runs']}")
     if "tradeoff" in summary:
         for mode, curve in summary["tradeoff"].items():
-            print(f"tradeoff {mode}: " + "  ".join(
-                f"Δ={d:g}: {q:.3g}/{s:.3g}" for d, q, s in
+            say(f"tradeoff {mode}: " + "  ".join(
+                f"Δ={d:g}: {_number(q, '.3g')}/{_number(s, '.3g')}" for d, q, s in
                 zip(curve["delta"], curve["tracking_quality"], curve["safety"], strict=True))
                 + "  (Tr(P)⁻¹ / Tr(O_Π))")
-    print(f"figures, video and summary.json in {args.out}/ "
-          f"({time.perf_counter() - started:.0f} s)")
+    say(f"figures, video and summary.json in {args.out}/ "
+        f"({time.perf_counter() - started:.0f} s)")
     return 0
 
 
@@ -257,6 +354,13 @@ def _stat(stat: dict) -> str:
     if stat["mean"] is None:
         return "n/a"
     return f"{stat['mean']:.3g} ± {stat['std']:.2g}"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line and exit status 2, like every other bad input."""
+
+    def error(self, message):
+        raise InputError("", f"{self.prog}: {message}")
 
 
 def add_video_options(p) -> None:
@@ -269,27 +373,36 @@ def add_video_options(p) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mjtrack", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    debug = argparse.ArgumentParser(add_help=False)
+    debug.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help="show the traceback of a failure (also MJTRACK_DEBUG=1)")
+    parser = _Parser(prog="mjtrack", description=__doc__,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of a failure (also MJTRACK_DEBUG=1)")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser("scenarios", help="list the bundled scenarios")
+    def command(name, **kwargs):
+        return sub.add_parser(name, parents=[debug], **kwargs)
+
+    p = command("scenarios", help="list the bundled scenarios")
     p.set_defaults(func=cmd_scenarios)
 
-    p = sub.add_parser("check", help="validate scenario (.yaml or name) or step (.json) files")
+    p = command("check", help="validate scenario (.yaml or name) or step (.json) files")
     p.add_argument("files", nargs="+")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("step-eval", help="evaluate step files at their x0, one JSON line each")
+    p = command("step-eval", help="evaluate step files at their x0, one JSON line each")
     p.add_argument("files", nargs="+")
     p.set_defaults(func=cmd_step_eval)
 
-    p = sub.add_parser("solve-step", help="solve step files, one JSON answer per line")
+    p = command("solve-step", help="solve step files, one JSON answer per line")
     p.add_argument("files", nargs="+")
     p.add_argument("--controller", default="scp",
                    help="a registered name (see 'mjtrack controllers') or package.module:Class")
     p.set_defaults(func=cmd_solve_step)
 
-    p = sub.add_parser("run", help="run one episode headless: log, summary and plots")
+    p = command("run", help="run one episode headless: log, summary and plots")
     p.add_argument("scenario", help="a bundled scenario's name or a scenario file")
     p.add_argument("--controller", default="scp")
     p.add_argument("--no-risk", action="store_true", help="the paper's no-risk ablation")
@@ -304,7 +417,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_video_options(p)
     p.set_defaults(func=cmd_run, labels=None)
 
-    p = sub.add_parser("render", help="render episode logs as MP4 videos (offscreen)")
+    p = command("render", help="render episode logs as MP4 videos (offscreen)")
     p.add_argument("logs", nargs="+", metavar="LOG_DIR", help="folders written by 'mjtrack run'")
     p.add_argument("--out", help="the video file (default LOG_DIR.mp4 beside the folder)")
     p.add_argument("--side-by-side", action="store_true",
@@ -314,8 +427,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_video_options(p)
     p.set_defaults(func=cmd_render)
 
-    p = sub.add_parser("reproduce", help="the paper's experiments as ensembles: figures, "
-                                         "video, summary.json")
+    p = command("reproduce", help="the paper's experiments as ensembles: figures, video, "
+                                  "summary.json")
     p.add_argument("experiments", nargs="+", choices=["exp1", "exp2", "tradeoff", "all"])
     p.add_argument("--seeds", type=int, help="runs per arm (default 10 for exp1 and exp2, "
                                              "3 per Δ for tradeoff)")
@@ -330,24 +443,74 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("controllers", help="list the registered controllers")
+    p = command("controllers", help="list the registered controllers")
     p.set_defaults(func=cmd_controllers)
     return parser
 
 
+_debug = False
+
+
+def _debug_traceback() -> None:
+    if _debug:
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+
+
+def _describe_error(error: BaseException) -> str:
+    if isinstance(error, ControllerError | DivergenceError):
+        return str(error)
+    if isinstance(error, MemoryError):
+        return "out of memory"
+    text = " ".join(str(error).split())[:500]
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; returns its exit status (see the module's docstring)."""
+    global _debug, _stdout
+    _debug = os.environ.get("MJTRACK_DEBUG", "") not in ("", "0")
     try:
-        return args.func(args)
+        args = build_parser().parse_args(argv)
     except InputError as error:
         _fail(str(error))
         return EXIT_BAD_INPUT
+    _debug = _debug or getattr(args, "debug", False)
+    with outputs.private_stdout() as stream, warnings.catch_warnings(), \
+            np.errstate(all="ignore" if not _debug else "warn"):
+        if not _debug:
+            warnings.simplefilter("ignore")
+        saved, _stdout = _stdout, stream
+        try:
+            return _run(args)
+        finally:
+            _stdout = saved
+
+
+def _run(args) -> int:
+    try:
+        return args.func(args)
+    except InputError as error:
+        _debug_traceback()
+        _fail(str(error))
+        return EXIT_BAD_INPUT
     except RenderBackendError as error:
+        _debug_traceback()
         _fail(str(error))
         return EXIT_NO_RENDERER
     except KeyboardInterrupt:
+        _debug_traceback()
         _fail("interrupted")
-        return 130
+        return EXIT_INTERRUPTED
+    except SystemExit as exit_:
+        _debug_traceback()
+        _fail(f"a component called sys.exit({exit_.code!r})")
+        return EXIT_FAILURE
+    except Exception as error:  # noqa: BLE001 - any other failure is one line, exit 1
+        _debug_traceback()
+        _fail(_describe_error(error))
+        return EXIT_FAILURE
 
 
 if __name__ == "__main__":

@@ -29,3 +29,7 @@ class DivergenceError(RuntimeError):
 
 class RenderBackendError(RuntimeError):
     """No OpenGL backend could open an offscreen context; the message says what to install."""
+
+
+class ControllerError(RuntimeError):
+    """A controller that could not be built for a team (its ``__init__`` raised or exited)."""

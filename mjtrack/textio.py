@@ -5,8 +5,10 @@ are not UTF-8, nesting too deep, YAML aliases that expand to too many values, du
 a count or a coordinate. The bounds are those of :mod:`mjtrack.limits`."""
 
 import json
+import math
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from mjtrack import limits
@@ -173,3 +175,34 @@ class _Loader(yaml.SafeLoader):
 
 
 _Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
+
+
+def jsonable(value, depth: int = 0):
+    """``value`` as plain JSON data: numpy arrays and scalars become lists and numbers, tuples
+    lists, NaN and infinity null (JSON has neither). Raises TypeError for anything else, and
+    ValueError beyond ``limits.DEPTH`` levels."""
+    if depth > limits.DEPTH:
+        raise ValueError(f"nests deeper than {limits.DEPTH} levels")
+    if value is None or isinstance(value, bool | str):
+        return value
+    if isinstance(value, np.generic | np.ndarray):
+        return jsonable(value.tolist(), depth)
+    if isinstance(value, int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str | int | float | bool) and key is not None:
+                raise TypeError(f"a key of type {type(key).__name__}")
+            out[str(key) if not isinstance(key, str) else key] = jsonable(item, depth + 1)
+        return out
+    if isinstance(value, list | tuple):
+        return [jsonable(item, depth + 1) for item in value]
+    raise TypeError(f"a value of type {type(value).__name__}")
+
+
+def dumps(value) -> str:
+    """One line of strict JSON (no NaN, no Infinity) for ``value`` (see :func:`jsonable`)."""
+    return json.dumps(jsonable(value), allow_nan=False)

@@ -49,8 +49,12 @@ class Framing:
 
 def frame_region(points: np.ndarray, margin: float, width: int, height: int) -> Framing:
     """The smallest view of the given aspect that holds every point (…×2) with ``margin``
-    metres around it, plus a thin border; at least ``MIN_SPAN`` metres tall."""
+    metres around it, plus a thin border; at least ``MIN_SPAN`` metres tall. Points that are
+    not finite (a diverged estimate) are left out of the view."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
+    points = points[np.all(np.isfinite(points), axis=1)]
+    if not len(points):
+        points = np.zeros((1, 2))
     low, high = points.min(axis=0) - margin, points.max(axis=0) + margin
     extent = high - low
     span = max(extent[1], extent[0] * height / width, MIN_SPAN) * (1 + 2 * BORDER)

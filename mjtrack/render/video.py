@@ -2,6 +2,7 @@
 an H.264 MP4 (yuv420p, even width and height: it plays in browsers and common players)."""
 
 import os
+import re
 import tempfile
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack, contextmanager
@@ -10,6 +11,7 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 
+from mjtrack import limits
 from mjtrack.errors import InputError
 from mjtrack.render.backend import open_renderer, scene_option
 from mjtrack.render.camera import Framing, frame_region
@@ -21,39 +23,74 @@ SEPARATOR = (60, 60, 60)  # the rule between side-by-side panes
 
 
 @contextmanager
-def video_writer(path: Path, fps: float):
+def video_writer(path: Path, fps: float, frames: int):
     """An imageio writer whose file appears at ``path`` only once it is complete: frames go
-    to a temporary file beside it, renamed into place on success and deleted on any error or
-    interruption, so a broken video never sits where the video should be."""
+    to a temporary file beside it, which is checked (the encoder's output must hold a video
+    stream of ``frames`` frames) and renamed into place with the user's usual permissions;
+    on any error or interruption it is deleted, so a broken video never sits where the video
+    should be."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-",
                                          suffix=".mp4")
     os.close(handle)
-    writer = imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264",
-                                pixelformat="yuv420p", macro_block_size=2, quality=7,
-                                ffmpeg_log_level="error")
     try:
-        yield writer
-        writer.close()
+        writer = imageio.get_writer(temporary, format="FFMPEG", fps=fps, codec="libx264",
+                                    pixelformat="yuv420p", macro_block_size=2, quality=7,
+                                    ffmpeg_log_level="error")
+        try:
+            yield writer
+        finally:
+            writer.close()
+        check_video(Path(temporary), frames)
+        os.chmod(temporary, 0o666 & ~_umask())
         os.replace(temporary, path)
     except BaseException:
-        writer.close()
         Path(temporary).unlink(missing_ok=True)
         raise
 
 
+def check_video(path: Path, frames: int) -> None:
+    """Raise RuntimeError unless ``path`` is an MP4 whose video stream holds ``frames``
+    frames, as ffmpeg reads it back (stream copy: nothing is decoded)."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostdin", "-i", str(path),
+               "-map", "0:v:0", "-c", "copy", "-f", "null", "-"]
+    run = subprocess.run(command, capture_output=True, text=True, errors="replace")
+    counts = re.findall(r"frame=\s*(\d+)", run.stderr)
+    if run.returncode != 0 or not counts or int(counts[-1]) != frames:
+        last = (run.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"the video encoder did not write a complete video ({frames} "
+                           f"frames expected, ffmpeg reads {counts[-1] if counts else 'none'}: "
+                           f"{last})")
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def check_options(fps: float, size: tuple[int, int], trail: int, speed: float,
                   panes: int) -> None:
+    """The video options within :mod:`mjtrack.limits`, before anything is rendered."""
     if not (np.isfinite(fps) and fps > 0):
         raise InputError("fps", f"must be a positive number, got {fps!r}")
+    limits.within(fps, limits.FPS, "fps")
     if not (np.isfinite(speed) and speed > 0):
         raise InputError("speed", f"must be a positive number, got {speed!r}")
+    limits.within(speed, limits.SPEED, "speed")
     if not (isinstance(trail, int) and trail >= 0):
         raise InputError("trail", f"must be a whole number of steps >= 0, got {trail!r}")
+    limits.at_most(trail, limits.TRAIL, "trail", f"{trail} steps")
     width, height = size
     if width % 2 or height % 2 or min(width, height) < MIN_SIDE:
         raise InputError("size", f"width and height must be even and at least {MIN_SIDE} "
                                  f"(H.264 in yuv420p), got {width}x{height}")
+    limits.at_most(max(width, height), limits.VIDEO_SIDE, "size", f"{width}x{height}")
+    limits.at_most(width * height, limits.VIDEO_PIXELS, "size", f"{width}x{height} pixels")
     if width % (2 * panes):
         raise InputError("size", f"width {width} does not split into {panes} panes of even "
                                  f"width")
@@ -78,6 +115,10 @@ class EpisodeVideo:
         for k, log in enumerate(logs):
             if log.steps == 0:
                 raise InputError(f"logs[{k}]", "the episode has no steps to show")
+            frames = np.ceil(log.steps * log.control_period * fps / speed) + 1
+            limits.at_most(frames, limits.FRAMES, "fps",
+                           f"{frames:.3g} frames ({log.steps} steps at --fps {fps:g} and "
+                           f"--speed {speed:g})")
         self.fps = fps
         self.size = size
         self.replays = [Replay(log, fps, speed, trail, label)
@@ -102,7 +143,7 @@ class EpisodeVideo:
                 renderers.append(stack.enter_context(open_renderer(
                     model, self.framing.width, self.framing.height, replay.max_geom())))
                 cameras.append(self.framing.camera(model))
-            writer = stack.enter_context(video_writer(out, self.fps))
+            writer = stack.enter_context(video_writer(out, self.fps, self.n_frames))
             for k in range(self.n_frames):
                 panes = [replay.render(renderer, camera, option,
                                        min(k, replay.n_frames - 1), legend=p == 0)

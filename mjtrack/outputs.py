@@ -1,0 +1,108 @@
+"""Where the command line writes: output paths checked for writability before any work
+starts, names made safe as file names, the Dask address checked, and standard output kept
+for mjtrack's own output."""
+
+import ctypes
+import os
+import re
+import sys
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from urllib.parse import urlsplit
+
+from mjtrack.errors import InputError
+
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+NAME_LENGTH = 120
+
+
+def safe_name(text: str) -> str:
+    """``text`` as one file name: runs of anything but letters, digits, ``.``, ``_`` and
+    ``-`` become ``_``; no leading dot, so that ``../../escape`` stays in its folder."""
+    name = re.sub(r"[^A-Za-z0-9._-]+", "_", str(text)).lstrip(".")[:NAME_LENGTH]
+    return name or "run"
+
+
+def writable_folder(path, field: str) -> Path:
+    """Create ``path`` (and its parents) and prove a file can be written in it, or say in one
+    InputError why not: a component is a regular file, permission is denied, ..."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except FileExistsError:
+        raise InputError(field, f"{path} is not a folder (a file of that name exists)") from None
+    except (OSError, ValueError) as error:
+        raise InputError(field, f"cannot write into {path} "
+                                f"({getattr(error, 'strerror', None) or error})") from None
+    return path
+
+
+def writable_file(path, field: str) -> Path:
+    """A file path whose folder is writable and which is not itself a folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(field, f"{path} is a folder; name the video file")
+    writable_folder(path.parent, field)
+    return path
+
+
+def check_dask_address(address: str) -> None:
+    """``SCHEME://HOST[:PORT]`` (tcp, tls, ws, wss, ucx), or ``HOST:PORT``."""
+    text = address if "://" in address else f"tcp://{address}"
+    try:
+        parts = urlsplit(text)
+        port = parts.port
+    except ValueError as error:
+        raise InputError("--dask", f"{address[:80]!r} is not a scheduler address such as "
+                                   f"tcp://HOST:8786 ({error})") from None
+    if (parts.scheme not in DASK_SCHEMES or not parts.hostname or parts.path not in ("", "/")
+            or parts.query or parts.fragment or (port is not None and port == 0)):
+        raise InputError("--dask", f"{address[:80]!r} is not a scheduler address such as "
+                                   "tcp://HOST:8786")
+
+
+@contextmanager
+def private_stdout():
+    """Yield the stream for mjtrack's own output while everything else that writes to
+    standard output (a solver's C library, a plug-in's print) goes to standard error: file
+    descriptor 1 is pointed at 2 and ``sys.stdout`` at ``sys.stderr``, both restored on exit."""
+    stream = sys.stdout
+    try:
+        os.fstat(1)
+        os.fstat(2)
+    except OSError:
+        yield stream
+        return
+    try:
+        own = stream.fileno() == 1
+    except (AttributeError, OSError, ValueError):
+        own = False
+    stream.flush()
+    _flush_c_stdio()
+    saved = os.dup(1)
+    out = (os.fdopen(os.dup(saved), "w", encoding=getattr(stream, "encoding", None) or "utf-8",
+                     errors="backslashreplace") if own else stream)
+    os.dup2(2, 1)
+    previous = sys.stdout
+    sys.stdout = sys.stderr
+    try:
+        yield out
+    finally:
+        sys.stdout = previous
+        out.flush()
+        _flush_c_stdio()
+        os.dup2(saved, 1)
+        os.close(saved)
+        if own:
+            out.close()
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers, so what a solver printed goes where it was sent."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
