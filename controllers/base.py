@@ -86,6 +86,8 @@ def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> st
 
 def inadmissible(problem: StepProblem, x) -> str:
     """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
+    if x is None or isinstance(x, str | bytes):
+        return f"x is not an array of numbers (got {_kind(x)})"
     try:
         x = np.asarray(x, dtype=float)
     except (TypeError, ValueError, OverflowError):
@@ -155,6 +157,8 @@ class Controller(abc.ABC):
         if not error:
             try:
                 return self._answer(problem, solution, elapsed)
+            except _Refused as exc:
+                error = str(exc)
             except Exception as exc:  # noqa: BLE001 - a malformed Solution is reported
                 error = f"{type(exc).__name__}: {exc}"
         x0 = hold_position(problem)
@@ -164,14 +168,14 @@ class Controller(abc.ABC):
 
     def _answer(self, problem: StepProblem, solution, elapsed: float) -> StepResult:
         if not isinstance(solution, Solution):
-            raise TypeError(f"solve returned {_kind(solution)}, not a Solution")
+            raise _Refused(f"solve returned {_kind(solution)}, not a Solution")
         reason = inadmissible(problem, solution.x)
         if reason:
-            raise ValueError(reason)
+            raise _Refused(reason)
         x = np.array(solution.x, dtype=float)
         iterations = solution.iterations
         if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer):
-            raise TypeError(f"iterations must be an integer, got {_kind(iterations)}")
+            raise _Refused(f"iterations must be an integer, got {_kind(iterations)}")
         flags = replace(solution, solver_error=bool(solution.solver_error),
                         max_iterations=bool(solution.max_iterations))
         try:
@@ -181,6 +185,10 @@ class Controller(abc.ABC):
         return StepResult(x=x, status=settle_status(problem, x, flags), solve_time_s=elapsed,
                           evaluation=problem.evaluate(x), iterations=int(iterations),
                           setup_time_s=self.setup_time_s, diagnostics=diagnostics)
+
+
+class _Refused(Exception):
+    """A Solution that is not an admissible answer; the message says why."""
 
 
 def _kind(value) -> str:

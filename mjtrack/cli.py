@@ -52,7 +52,7 @@ def each(items, job) -> int:
         try:
             status = job(item) or 0
         except InputError as error:
-            _fail(f"{item}: {error}")
+            _fail(error if error.field == str(item) else f"{item}: {error}")
             status = EXIT_BAD_INPUT
         except RenderBackendError:
             raise
@@ -258,15 +258,15 @@ def load_log(folder):
     from mjtrack.sim.log import EpisodeLog
 
     if not (Path(folder) / "episode.npz").is_file():
-        raise InputError("LOG_DIR", f"{folder} holds no episode log (episode.npz); "
-                                    "write one with 'mjtrack run'")
+        raise InputError(str(folder), "holds no episode log (episode.npz); write one with "
+                                      "'mjtrack run'")
     try:
         return EpisodeLog.load(folder)
     except InputError:
         raise
     except Exception as error:  # noqa: BLE001 - a corrupt or foreign file is bad input
-        raise InputError("LOG_DIR", f"{folder} holds no readable episode log "
-                                    f"({_describe_error(error)})") from None
+        raise InputError(str(folder), f"holds no readable episode log "
+                                      f"({_describe_error(error)})") from None
 
 
 def cmd_render(args) -> int:

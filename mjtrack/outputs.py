@@ -25,18 +25,23 @@ def safe_name(text: str) -> str:
 
 
 def writable_folder(path, field: str) -> Path:
-    """Create ``path`` (and its parents) and prove a file can be written in it, or say in one
-    InputError why not: a component is a regular file, permission is denied, ..."""
+    """Prove that ``path`` is, or can be created as, a folder that files can be written in,
+    creating nothing; otherwise one InputError says why (a component is a regular file,
+    permission is denied, a read-only file system, ...)."""
     path = Path(path)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        if existing == path:
+            raise InputError(field, f"{path} is not a folder (a file of that name exists)")
+        raise InputError(field, f"cannot create {path}: {existing} is a file, not a folder")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
+        with tempfile.TemporaryFile(dir=existing):
             pass
-    except FileExistsError:
-        raise InputError(field, f"{path} is not a folder (a file of that name exists)") from None
-    except (OSError, ValueError) as error:
-        raise InputError(field, f"cannot write into {path} "
-                                f"({getattr(error, 'strerror', None) or error})") from None
+    except OSError as error:
+        raise InputError(field, f"cannot write into {existing} "
+                                f"({error.strerror or error})") from None
     return path
 
 

@@ -204,7 +204,7 @@ def from_dict(data, default_name: str = "scenario") -> Scenario:
     data = v.require_mapping(data, "scenario")
     v.check_keys(data, "", required=TOP_REQUIRED, optional=TOP_OPTIONAL)
     textio.check_size(data, "scenario")
-    limits.check_magnitudes(data, "", skip=("seed",))
+    limits.check_magnitudes(data, "", skip=("seed", "steps"))
     for key, limit in (("sensors", limits.SENSOR_TYPES), ("robots", limits.ROBOTS),
                        ("targets", limits.TARGETS)):
         if isinstance(data[key], list):
