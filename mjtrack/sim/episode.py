@@ -117,7 +117,7 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
             error = ""
             try:
                 result = controller.plan(problem)
-                error = admissible(problem, result.x)
+                error = result.error or admissible(problem, result.x)
             except Exception as exc:  # noqa: BLE001 - a controller's fault must not stop the run
                 result, error = None, f"{type(exc).__name__}: {exc}"
             if error:
