@@ -70,10 +70,11 @@ def check_magnitudes(value, field: str, skip=()) -> None:
     while stack:
         node, where = stack.pop()
         if isinstance(node, dict):
-            stack.extend((item, f"{where}.{key}" if where else str(key))
-                         for key, item in node.items() if not (where == field and key in skip))
+            stack.extend(reversed([(item, f"{where}.{key}" if where else str(key))
+                                   for key, item in node.items()
+                                   if not (where == field and key in skip)]))
         elif isinstance(node, list | tuple):
-            stack.extend((item, f"{where}[{k}]") for k, item in enumerate(node))
+            stack.extend(reversed([(item, f"{where}[{k}]") for k, item in enumerate(node)]))
         elif isinstance(node, int | float) and not isinstance(node, bool):
             try:
                 size = abs(float(node))

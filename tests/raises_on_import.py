@@ -1,0 +1,3 @@
+"""A plug-in module that raises when imported."""
+
+raise ZeroDivisionError("at import")
