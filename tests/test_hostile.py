@@ -491,3 +491,12 @@ def test_a_scenario_named_like_a_path_stays_in_renders(tmp_path, capsys, monkeyp
     assert len(made) == 1 and made[0].parent == work / "renders"
     assert not (tmp_path / "escape-scp-0").exists()
 
+
+
+def test_framing_leaves_out_points_that_are_not_finite():
+    from mjtrack.render.camera import frame_region
+
+    points = np.array([[0.0, 0.0], [2.0, 1.0], [np.nan, 3.0], [np.inf, -np.inf]])
+    framing = frame_region(points, 0.5, 640, 480)
+    assert framing == frame_region(points[:2], 0.5, 640, 480)
+    assert np.isfinite(framing.span) and np.all(np.isfinite(framing.center))
