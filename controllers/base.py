@@ -8,17 +8,22 @@ evaluates the answer exactly and settles the status the same way for every contr
 
 import abc
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
 
-from mjtrack.model.problem import RESULT_FORMAT, Evaluation, StepProblem
+from mjtrack.model.problem import RESULT_FORMAT, Evaluation, StepProblem, TeamModel
+from mjtrack.model.sensors import SensorCatalogue
+from mjtrack.textio import jsonable
 
-STATUSES = ("solver_error", "infeasible_start", "unobservable", "max_iterations", "optimal")
+STATUSES = ("controller_error", "solver_error", "infeasible_start", "unobservable",
+            "max_iterations", "optimal")
 """The answer statuses of STEP_FORMAT.md, in priority order: the first that applies wins."""
 
 SPACING_TOLERANCE = 1e-9
+MOVE_TOLERANCE = 1e-7
+"""How far past the move limit an x may lie (relative to max(1, d_m)) and still count as on it."""
 
 
 @dataclass(frozen=True)
@@ -32,9 +37,22 @@ class Solution:
     diagnostics: dict = field(default_factory=dict)
 
 
+def answer(controller: str, status: str | None, x: np.ndarray, evaluation: Evaluation,
+           **extra) -> dict:
+    """STEP_FORMAT.md's answer object: the format, who answered, the status, x and the answer
+    fields evaluated exactly at x, then ``extra`` (solve time, iterations, ...) where not None.
+    The one place the answer's fields are put together."""
+    out = {"format": RESULT_FORMAT, "controller": controller, "status": status,
+           "x": np.asarray(x).tolist()}
+    out.update(evaluation.to_json())
+    out.update({key: value for key, value in extra.items() if value is not None})
+    return out
+
+
 @dataclass(frozen=True)
 class StepResult:
-    """One answer: x and exactly the answer fields of STEP_FORMAT.md."""
+    """One answer: x and exactly the answer fields of STEP_FORMAT.md; ``error`` says why the
+    status is ``controller_error`` ('' otherwise)."""
 
     x: np.ndarray
     status: str
@@ -43,22 +61,18 @@ class StepResult:
     iterations: int = 0
     setup_time_s: float | None = None
     diagnostics: dict = field(default_factory=dict)
+    error: str = ""
 
     def to_json(self, controller: str) -> dict:
-        out = {"format": RESULT_FORMAT, "controller": controller, "status": self.status,
-               "x": self.x.tolist()}
-        out.update(self.evaluation.to_json())
-        out["solve_time_s"] = self.solve_time_s
-        out["iterations"] = self.iterations
-        if self.setup_time_s is not None:
-            out["setup_time_s"] = self.setup_time_s
-        if self.diagnostics:
-            out["diagnostics"] = self.diagnostics
-        return out
+        return answer(controller, self.status, self.x, self.evaluation,
+                      solve_time_s=self.solve_time_s, iterations=self.iterations,
+                      setup_time_s=self.setup_time_s, diagnostics=self.diagnostics or None,
+                      error=self.error or None)
 
 
 def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> str:
-    """The first status of :data:`STATUSES` that applies to this answer."""
+    """The first status of :data:`STATUSES` after ``controller_error`` that applies to an
+    admissible answer."""
     if solution.solver_error:
         return "solver_error"
     if (problem.spacing_violation(problem.robots) > SPACING_TOLERANCE
@@ -69,6 +83,24 @@ def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> st
     if solution.max_iterations:
         return "max_iterations"
     return "optimal"
+
+
+def inadmissible(problem: StepProblem, x) -> str:
+    """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
+    if x is None or isinstance(x, str | bytes):
+        return f"x is not an array of numbers (got {_kind(x)})"
+    try:
+        x = np.asarray(x, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        return f"x is not an array of numbers (got {_kind(x)})"
+    if x.shape != problem.robots.shape:
+        return f"x has shape {x.shape}, expected {problem.robots.shape}"
+    if not np.all(np.isfinite(x)):
+        return "x holds NaN or infinity"
+    excess = float(problem.move_excess(x).max())
+    if excess > MOVE_TOLERANCE * max(1.0, problem.params.d_m):
+        return f"x breaks the move limit d_m = {problem.params.d_m:g} by {excess:.3g}"
+    return ""
 
 
 def hold_position(problem: StepProblem) -> np.ndarray:
@@ -109,21 +141,100 @@ class Controller(abc.ABC):
         return problem.x_start
 
     def plan(self, problem: StepProblem) -> StepResult:
+        """Solve ``problem`` and answer for it, trusting nothing the controller returns: a
+        solve that raises (SystemExit included), returns something other than an admissible
+        x, or changes the problem it was given gets ``controller_error``, x = x0 and the
+        message in ``error``; diagnostics that are not JSON data are replaced by a note."""
         if problem.n_robots != self.n_robots or problem.n_targets != self.n_targets:
             raise ValueError(
                 f"{self.name} was built for N={self.n_robots}, M={self.n_targets}; the problem "
                 f"has N={problem.n_robots}, M={problem.n_targets}")
+        snapshot = _snapshot(problem)
         start = time.perf_counter()
-        solution = self.solve(problem)
+        try:
+            solution = self.solve(problem)
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plug-in's fault is reported
+            solution, error = None, f"solve raised {type(exc).__name__}: {exc}"
+        else:
+            error = ""
         elapsed = time.perf_counter() - start
+        if _snapshot(problem) != snapshot:
+            error = "solve changed the problem it was given"
+            problem = _restore(problem, snapshot)
+        if not error:
+            try:
+                return self._answer(problem, solution, elapsed)
+            except _Refused as exc:
+                error = str(exc)
+            except Exception as exc:  # noqa: BLE001 - a malformed Solution is reported
+                error = f"{type(exc).__name__}: {exc}"
+        x0 = hold_position(problem)
+        return StepResult(x=x0, status="controller_error", solve_time_s=elapsed,
+                          evaluation=problem.evaluate(x0), setup_time_s=self.setup_time_s,
+                          error=error[:2000])
+
+    def _answer(self, problem: StepProblem, solution, elapsed: float) -> StepResult:
+        if not isinstance(solution, Solution):
+            raise _Refused(f"solve returned {_kind(solution)}, not a Solution")
+        reason = inadmissible(problem, solution.x)
+        if reason:
+            raise _Refused(reason)
         x = np.array(solution.x, dtype=float)
-        return StepResult(x=x, status=settle_status(problem, x, solution), solve_time_s=elapsed,
-                          evaluation=problem.evaluate(x), iterations=solution.iterations,
-                          setup_time_s=self.setup_time_s, diagnostics=solution.diagnostics)
+        iterations = solution.iterations
+        if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer):
+            raise _Refused(f"iterations must be an integer, got {_kind(iterations)}")
+        flags = replace(solution, solver_error=bool(solution.solver_error),
+                        max_iterations=bool(solution.max_iterations))
+        try:
+            diagnostics = jsonable(dict(solution.diagnostics))
+        except (TypeError, ValueError, RecursionError) as exc:
+            diagnostics = {"error": f"diagnostics are not JSON data ({exc})"}
+        return StepResult(x=x, status=settle_status(problem, x, flags), solve_time_s=elapsed,
+                          evaluation=problem.evaluate(x), iterations=int(iterations),
+                          setup_time_s=self.setup_time_s, diagnostics=diagnostics)
+
+
+class _Refused(Exception):
+    """A Solution that is not an admissible answer; the message says why."""
+
+
+def _kind(value) -> str:
+    if value is None:
+        return "None"
+    if isinstance(value, str):
+        return f"the string {value[:40]!r}"
+    return f"a {type(value).__name__}"
+
+
+def _arrays(problem: StepProblem) -> tuple:
+    team = problem.team
+    return (problem.gamma, problem.robots, problem.target_mean, problem.target_cov,
+            problem.x_start, team.gamma_deploy, team.transition, team.risk_c, team.risk_sigma,
+            team.process_noise, team.sensors.h, team.sensors.w, team.sensors.lam)
+
+
+def _snapshot(problem: StepProblem) -> tuple:
+    """What a solve must leave as it found it: every field of the problem, by value."""
+    team = problem.team
+    return (tuple(None if a is None else (a.shape, a.dtype.str, a.tobytes())
+                  for a in _arrays(problem)),
+            problem.margin, team.params, team.delta, team.risk_aware)
+
+
+def _restore(problem: StepProblem, snapshot: tuple) -> StepProblem:
+    """The problem as it was before a solve changed it."""
+    stored, margin, params, delta, risk_aware = snapshot
+    (gamma, robots, mean, cov, x_start, deploy, transition, c, sigma, noise, h, w,
+     lam) = (None if a is None else np.frombuffer(a[2], dtype=a[1]).reshape(a[0]).copy()
+             for a in stored)
+    team = TeamModel(sensors=SensorCatalogue(h=h, w=w, lam=lam), gamma_deploy=deploy,
+                     transition=transition, risk_c=c, risk_sigma=sigma, params=params,
+                     delta=delta, risk_aware=risk_aware, process_noise=noise)
+    return team.problem(robots, gamma, mean, cov, margin=margin, x_start=x_start)
 
 
 class HoldController(Controller):
-    """Stays where it is: x = x0. A baseline, and what the simulator falls back to."""
+    """Stays where it is: x = x0. A baseline."""
 
     name = "hold"
 

@@ -1,4 +1,5 @@
-"""The one exception that bad user input raises."""
+"""The exceptions the command line turns into one line and an exit status: bad user input
+(2), a run that went numerically wrong (1), no OpenGL backend (3)."""
 
 
 class InputError(ValueError):
@@ -14,16 +15,21 @@ class InputError(ValueError):
         super().__init__(f"{field}: {problem}" if field else problem)
 
 
+class DivergenceError(RuntimeError):
+    """A run stopped at the first non-finite state: ``step`` is the control step, ``quantity``
+    what stopped being finite (``Tr(P_1)``), and ``log`` the episode log of the steps before
+    it (None when there is none), which the command line still saves."""
+
+    def __init__(self, step: int, quantity: str, log=None):
+        self.step = step
+        self.quantity = quantity
+        self.log = log
+        super().__init__(f"the run diverged at step {step}: {quantity} is not finite")
+
+
 class RenderBackendError(RuntimeError):
     """No OpenGL backend could open an offscreen context; the message says what to install."""
 
 
-class DivergenceError(RuntimeError):
-    """A run went numerically wrong: ``quantity`` stopped being finite at control step
-    ``step``. ``log`` holds the steps before it, when the run kept them."""
-
-    def __init__(self, step: int, quantity: str):
-        self.step = step
-        self.quantity = quantity
-        self.log = None
-        super().__init__(f"the run diverged at step {step}: {quantity} is not finite")
+class ControllerError(RuntimeError):
+    """A controller that could not be built for a team (its ``__init__`` raised or exited)."""

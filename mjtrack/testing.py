@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from mjtrack.controllers import Controller, StepResult
+from mjtrack.controllers import Controller, Solution, StepResult
 from mjtrack.controllers.base import STATUSES
 from mjtrack.generate import random_problem
 from mjtrack.model.problem import StepProblem
@@ -146,6 +146,11 @@ class _Checker:
             result = self.plan(where, controller, problem, before)
             self.check_answer(where, before, result, hold)
             answers.append(result.x)
+        # plan() turns arrays and NaN in diagnostics into JSON for the answer; the plug-in's
+        # own diagnostics must be JSON data already
+        raw = first.solve(copy.deepcopy(before))
+        if isinstance(raw, Solution):
+            self.serialisable(label, {"diagnostics": raw.diagnostics}, "solve()'s diagnostics")
         for (how, _), x in zip(runs[1:], answers[1:], strict=True):
             if not np.allclose(x, answers[0], rtol=0.0, atol=self.atol):
                 gap = float(np.max(np.abs(x - answers[0])))

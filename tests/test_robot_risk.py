@@ -9,6 +9,7 @@ import pytest
 from test_gradients import central_difference, relative_error
 
 from mjtrack import scenario as scenarios
+from mjtrack import textio
 from mjtrack.errors import InputError
 from mjtrack.generate import random_problem
 from mjtrack.model.problem import StepProblem
@@ -210,7 +211,7 @@ def test_scenario_program_rho3_and_options(exp1):
     assert problem.has_robot_risk_constraint
     with pytest.raises(InputError, match="robot_risk"):
         exp1.with_options(robot_risk=0.0)
-    data = scenarios.yaml.safe_load(scenarios.resolve("paper-exp1").read_text())
+    data = textio.load_yaml(scenarios.resolve("paper-exp1"))
     data["program"].update({"rho3": 0.01, "w3": 50.0})
     loaded = scenarios.from_dict(data)
     assert (loaded.program.parameters.rho3, loaded.program.parameters.w3) == (0.01, 50.0)

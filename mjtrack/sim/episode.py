@@ -7,14 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjtrack.controllers.base import Controller
+from mjtrack.controllers.base import Controller, inadmissible
 from mjtrack.errors import DivergenceError
 from mjtrack.model.problem import Evaluation, StepProblem
 from mjtrack.scenario import Scenario
 from mjtrack.sim.environment import Environment, Transition
 from mjtrack.sim.log import EpisodeLog, StepRecord
-
-MOVE_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -30,28 +28,16 @@ class Decision:
     controller_time: float
 
 
-def admissible(problem: StepProblem, x) -> str:
-    """'' when x is a usable answer, else why not."""
-    x = np.asarray(x)
-    if x.shape != problem.robots.shape:
-        return f"x has shape {x.shape}, expected {problem.robots.shape}"
-    if not np.all(np.isfinite(x)):
-        return "x holds NaN or infinity"
-    excess = float(problem.move_excess(x).max())
-    if excess > MOVE_TOLERANCE:
-        return f"x breaks the move limit by {excess:.3g}"
-    return ""
-
-
 def decide(controller: Controller, problem: StepProblem) -> Decision:
-    """Plan from ``problem`` with the controller's warm start written into it; a controller
-    that raises or answers an inadmissible x does not stop the run: the robots hold position
-    and the step is a ``controller_error``."""
+    """Plan from ``problem`` with the controller's warm start written into it. A controller
+    that raises or answers an inadmissible x (:meth:`Controller.plan` already refuses those,
+    but a plug-in may override it) does not stop the run: the robots hold position and the
+    step is a ``controller_error`` with its message."""
     started = time.perf_counter()
-    problem = problem.with_start(controller.warm_start(problem))
     try:
+        problem = problem.with_start(controller.warm_start(problem))
         result = controller.plan(problem)
-        error = admissible(problem, result.x)
+        error = result.error or inadmissible(problem, result.x)
     except Exception as exc:  # noqa: BLE001 - a controller's fault must not stop the run
         result, error = None, f"{type(exc).__name__}: {exc}"
     elapsed = time.perf_counter() - started
