@@ -12,6 +12,7 @@ evaluation") is raised as the KeyboardInterrupt it is.
 import numpy as np
 
 from mjtrack.model.problem import StepProblem
+from mjtrack.signals import held
 
 from .base import Controller, Solution, project_to_move_limit
 
@@ -147,7 +148,8 @@ class SnoptController(Controller):
         options.SetOption(solver_id, "Major feasibility tolerance", 1e-10)
         options.SetOption(solver_id, "Major iterations limit", self.iteration_limit)
         try:
-            result = self.solver.Solve(prog, guess, options)
+            with held():
+                result = self.solver.Solve(prog, guess, options)
         except RuntimeError:
             if interrupted:
                 raise KeyboardInterrupt from None

@@ -24,6 +24,8 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from mjtrack.signals import held
+
 INFINITY = 1e30
 
 
@@ -198,15 +200,16 @@ class OsqpSubproblem:
             self.solver = None
             return failed
         try:
-            if self.solver is None:
-                solver = osqp.OSQP()
-                p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
-                a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
-                solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
-                self.solver = solver
-            else:
-                self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
-            result = self.solver.solve(raise_error=False)
+            with held():
+                if self.solver is None:
+                    solver = osqp.OSQP()
+                    p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
+                    a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
+                    solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
+                    self.solver = solver
+                else:
+                    self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
+                result = self.solver.solve(raise_error=False)
         except (ValueError, osqp.OSQPException) as error:
             self.solver = None
             return QPSolution(dx=failed.dx, move_duals=failed.move_duals, ok=False,

@@ -14,6 +14,7 @@ import sys
 import warnings
 
 import numpy as np
+from tqdm import tqdm
 
 from mjtrack import limits, outputs
 from mjtrack import scenario as scenarios
@@ -482,6 +483,8 @@ def main(argv=None) -> int:
         _fail(str(error))
         return EXIT_BAD_INPUT
     _debug = _debug or getattr(args, "debug", False)
+    # tqdm's monitor thread would start able to take SIGINT (see mjtrack.signals)
+    tqdm.monitor_interval = 0
     with outputs.private_stdout() as stream, warnings.catch_warnings(), \
             np.errstate(all="ignore" if not _debug else "warn"):
         if not _debug:
