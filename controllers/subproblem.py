@@ -199,7 +199,7 @@ class OsqpSubproblem:
             return failed
         try:
             if self.solver is None:
-                solver = osqp.OSQP()
+                solver = osqp.OSQP(algebra="builtin")
                 p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
                 a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
                 solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
