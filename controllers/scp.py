@@ -67,10 +67,14 @@ class SCPController(Controller):
         return 10.0 * (1.0 + problem.params.w1 * problem.delta_eff * problem.n_targets
                       + problem.params.w2 / problem.delta_eff + robot_risk)
 
-    def _merit(self, problem: StepProblem, x: np.ndarray, nu: float) -> float:
-        f = problem.tracking_error(x)
-        g = problem.sog_trace_inverse(x) if problem.has_risk_constraint else 0.0
-        log_h = problem.log_robot_risk(x) if problem.has_robot_risk_constraint else None
+    def _merit(self, problem: StepProblem, x: np.ndarray, nu: float, lin=None) -> float:
+        """The exact merit at x, from the linearisation at x when the caller has it."""
+        if lin is None:
+            f = problem.tracking_error(x)
+            g = problem.sog_trace_inverse(x) if problem.has_risk_constraint else 0.0
+            log_h = problem.log_robot_risk(x) if problem.has_robot_risk_constraint else None
+        else:
+            f, g, log_h = lin.f, (lin.g if problem.has_risk_constraint else 0.0), lin.log_h
         _, _, objective = problem.objective_terms(f, g, log_h)
         offset = x - problem.robots
         return (objective + self.tie_break * float(np.einsum("na,na->", offset, offset))
@@ -134,9 +138,10 @@ class SCPController(Controller):
         norm = np.sqrt(np.einsum("na,na->n", grad, grad))[:, None]
         steepest = x0 - reach * grad / np.where(norm > 0, norm, 1.0)
         candidates.append(project_to_move_limit(problem, steepest))
-        merits = [self._merit(problem, c, nu) for c in candidates]
+        lins = [lin] + [problem.linearise(c) for c in candidates[1:]]
+        merits = [self._merit(problem, c, nu, at) for c, at in zip(candidates, lins, strict=True)]
         best = int(np.argmin(merits))
-        return candidates[best].copy(), merits[best], lin if best == 0 else None
+        return candidates[best].copy(), merits[best], lins[best]
 
     def _qp_data(self, problem, x, lin, pairs, mu, trust, nu, reach,
                  normals_at=None) -> QPData:
@@ -291,11 +296,13 @@ class SCPController(Controller):
                                                         x + corrected.dx.reshape(-1, 2))
                     if self._merit(problem, alternative, nu) < self._merit(problem, trial, nu):
                         trial = alternative
-            trial_merit = self._merit(problem, trial, nu)
+            # The trial's linearisation gives its exact merit and, once accepted, the next QP.
+            trial_lin = problem.linearise(trial)
+            trial_merit = self._merit(problem, trial, nu, trial_lin)
             ratio = (merit - trial_merit) / predicted
             step_length = float(np.max(np.abs(trial - x)))
             if ratio >= 0.1:
-                x, merit, lin = trial, trial_merit, None
+                x, merit, lin = trial, trial_merit, trial_lin
                 mu = solution.move_duals
                 if ratio > 0.75 and step_length >= 0.5 * trust:
                     trust = min(2.0 * trust, 2.0 * reach)
