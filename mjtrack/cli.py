@@ -235,7 +235,8 @@ def cmd_reproduce(args) -> int:
     started = time.perf_counter()
     reproduction = Reproduction(args.out, seeds=args.seeds, workers=args.workers,
                                 dask=args.dask, steps=args.steps, deltas=args.deltas,
-                                video_size=parse_size(args.size), progress=bar)
+                                rho3=args.rho3, video_size=parse_size(args.size),
+                                progress=bar)
     summary = reproduction.run(args.experiments)
     for experiment in ("exp1", "exp2"):
         for arm, figures in summary.get(experiment, {}).items():
@@ -243,7 +244,8 @@ def cmd_reproduce(args) -> int:
                   f"{_stat(figures['failures'])}, final Δ {_stat(figures['final_delta'])}, "
                   f"mean Tr(P) {_stat(figures['mean_trace_P'])}, distance "
                   f"{_stat(figures['mean_distance'])}, unobservable in "
-                  f"{figures['unobservable_runs']}")
+                  f"{figures['unobservable_runs']}, losing a robot in "
+                  f"{figures['runs_losing_a_robot']}")
     if "tradeoff" in summary:
         for mode, curve in summary["tradeoff"].items():
             print(f"tradeoff {mode}: " + "  ".join(
@@ -259,6 +261,37 @@ def _stat(stat: dict) -> str:
     if stat["mean"] is None:
         return "n/a"
     return f"{stat['mean']:.3g} ± {stat['std']:.2g}"
+
+
+def add_run_options(p) -> None:
+    """The options of 'mjtrack run' that change the run itself: 'run' takes them, and so
+    does each '--arm' of 'compare' (its seeds are compare's, its output compare's)."""
+    p.add_argument("--controller", default="scp",
+                   help="a registered name (see 'mjtrack controllers') or package.module:Class")
+    p.add_argument("--no-risk", action="store_true", help="the paper's no-risk ablation")
+    p.add_argument("--robot-risk", type=float, metavar="RHO3",
+                   help="bound each robot's expected detections per step by RHO3 (MODEL.md §12)")
+    p.add_argument("--steps", type=int)
+
+
+def cmd_compare(args) -> int:
+    from tqdm import tqdm
+
+    from mjtrack.experiments.compare import Comparison, parse_arms, table
+
+    def bar(part, total):
+        return tqdm(total=total, unit="frame" if part.endswith("video") else "run",
+                    desc=part, disable=args.quiet)
+
+    comparison = Comparison(args.scenarios, parse_arms(args.arms, add_run_options), args.out,
+                            seeds=args.seeds, steps=args.steps, workers=args.workers,
+                            dask=args.dask, video=args.video, progress=bar)
+    result = comparison.run()
+    for name in comparison.scenarios:
+        print(table(name, result[name]) + "\n")
+    print(f"compare.json, figures{' and videos' if args.video else ''} in {args.out}/ "
+          f"({result['meta']['wall_s']:.0f} s)")
+    return 0
 
 
 def add_video_options(p) -> None:
@@ -293,12 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one episode headless: log, summary and plots")
     p.add_argument("scenario", help="a bundled scenario's name or a scenario file")
-    p.add_argument("--controller", default="scp")
-    p.add_argument("--no-risk", action="store_true", help="the paper's no-risk ablation")
-    p.add_argument("--robot-risk", type=float, metavar="RHO3",
-                   help="bound each robot's expected detections per step by RHO3 (MODEL.md §12)")
+    add_run_options(p)
     p.add_argument("--seed", type=int)
-    p.add_argument("--steps", type=int)
     p.add_argument("--out", help="output folder (default renders/<scenario>-<controller>-<seed>)")
     p.add_argument("--dump-step", type=int, metavar="T",
                    help="also write step T's problem as a step file")
@@ -330,9 +359,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="shorten every run to this many steps")
     p.add_argument("--deltas", type=float, nargs="+", metavar="Δ",
                    help="the trade-off's fixed Δ values (default 0.05 … 3)")
-    p.add_argument("--size", default="1280x720", help="the exp1 video's WIDTHxHEIGHT")
+    p.add_argument("--rho3", type=float, default=0.002,
+                   help="the robot-risk arm's per-robot bound ρ3 (default 0.002)")
+    p.add_argument("--size", default="1920x720",
+                   help="the exp1 video's WIDTHxHEIGHT, 3 even-width panes (default 1920x720)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("compare", help="arms of run options against each other on paired "
+                                       "seeds: compare.json, tables, ensemble bands")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    p.add_argument("--arm", action="append", required=True, dest="arms",
+                   metavar="LABEL='RUN OPTIONS'",
+                   help="an arm: a label and what 'mjtrack run' would take, e.g. "
+                        "no-risk='--no-risk' or mine='--controller pkg.mod:Class'")
+    p.add_argument("--seeds", type=int, default=10, help="paired runs per arm (default 10)")
+    p.add_argument("--out", default="renders/compare", help="default renders/compare")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    where.add_argument("--dask", metavar="tcp://HOST:PORT", help="run on this Dask scheduler")
+    p.add_argument("--steps", type=int, help="shorten every run to this many steps")
+    p.add_argument("--video", action="store_true",
+                   help="also the side-by-side video of run 0 of the first two arms")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("controllers", help="list the registered controllers")
     p.set_defaults(func=cmd_controllers)

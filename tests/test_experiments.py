@@ -4,6 +4,7 @@ Dask, failed runs, and every figure and summary field of a reduced ``reproduce a
 import json
 import math
 
+import imageio.v2 as imageio
 import numpy as np
 import pytest
 from mjtrack.controllers import Controller, HoldController
@@ -12,6 +13,9 @@ from mjtrack import scenario as scenarios
 from mjtrack.errors import InputError
 from mjtrack.experiments import Arm, run_ensemble, run_seed
 from mjtrack.experiments.reproduce import ARM_FIELDS, Reproduction
+from mjtrack.sim.log import EpisodeLog
+
+ARM_NAMES = ["risk-aware", "no-risk", "robot-risk"]
 
 STEPS = 5
 ARMS = (Arm.of("calm"), Arm.of("harsh", failure_scale=1e6))
@@ -37,7 +41,10 @@ def by_hand(logs):
         unobservable = [t for t in range(STEPS + 1) if log.delta[t] <= 0]
         per_robot = [sum(distance[t][i] for t in range(STEPS + 1)) / (STEPS + 1)
                      for i in range(2)]
+        robots_lost = sum(1 for i in range(2)
+                          if log.gamma[0, i].sum() > 0 and log.gamma[-1, i].sum() == 0)
         runs.append({"team": team, "distance": distance, "lost": lost,
+                     "robots_lost": robots_lost,
                      "failures": len(log.failures), "final_delta": log.delta[-1],
                      "mean_trace_P": sum(team) / STEPS,
                      "mean_distance": sum(map(sum, distance)) / (2 * (STEPS + 1)),
@@ -80,6 +87,12 @@ def test_aggregates_match_a_hand_computation(in_process):
         failed = [run["first_failure"] for run in hand if run["first_failure"] is not None]
         assert summary["first_failure_step"]["mean"] == (pytest.approx(np.mean(failed))
                                                          if failed else None)
+        assert summary["runs_losing_a_robot"] == sum(run["robots_lost"] > 0 for run in hand)
+        assert [r.figures["robots_lost"] for r in in_process.runs[arm]] == [
+            run["robots_lost"] for run in hand]
+        times = np.concatenate([log.solve_time for log in logs])
+        assert in_process.median_solve_ms(arm) == pytest.approx(
+            1e3 * np.median(times[np.isfinite(times)]))
         firsts = [run["first"] for run in hand if run["first"] is not None]
         assert summary["unobservable_runs"] == len(firsts)
         if firsts:
@@ -88,6 +101,7 @@ def test_aggregates_match_a_hand_computation(in_process):
             assert summary["first_unobservable_step"] == {"mean": None, "std": None}
     assert in_process.summary("harsh")["unobservable_runs"] == 3
     assert in_process.summary("calm")["unobservable_runs"] == 0
+    assert in_process.summary("harsh")["runs_losing_a_robot"] == 3
 
 
 def test_runs_share_seeds_across_arms_and_depend_only_on_the_index(in_process):
@@ -184,6 +198,8 @@ def test_failed_runs_in_the_pool_do_not_lose_the_others():
     (lambda: Reproduction("x", deltas=[0.5, -1]), "deltas"),
     (lambda: Reproduction("x", seeds=0), "seeds"),
     (lambda: Reproduction("x", steps=0), "steps"),
+    (lambda: Reproduction("x", rho3=0.0), "rho3"),
+    (lambda: Reproduction("x", video_size=(320, 240)), "size"),
 ])
 def test_bad_ensemble_input_names_the_field(call, field):
     with pytest.raises(InputError) as error:
@@ -206,7 +222,7 @@ def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
             self.closed = True
 
     summary = Reproduction(tmp_path, seeds=2, steps=4, deltas=(0.1, 1.0), workers=1,
-                           video_size=(320, 240), progress=Bar,
+                           rho3=0.003, video_size=(384, 240), progress=Bar,
                            say=lambda _: None).run(["all"])
     assert set(bars) == {"exp1", "exp1 video", "exp2", "tradeoff"}
     assert all(bar.done == bar.total and bar.closed for bar in bars.values())
@@ -215,15 +231,21 @@ def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
                  "exp1/distance.png", "exp1/ensemble.png", "exp2/ensemble.png",
                  "tradeoff/tradeoff.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-    assert (tmp_path / "exp1" / "side_by_side.mp4").stat().st_size > 0
-    assert (tmp_path / "exp1" / "risk-aware-run0" / "episode.npz").exists()
+    video = imageio.get_reader(tmp_path / "exp1" / "side_by_side.mp4")
+    assert video.get_data(0).shape == (240, 384, 3)
+    video.close()
+    for arm in ARM_NAMES:
+        log = EpisodeLog.load(tmp_path / "exp1" / f"{arm}-run0")
+        assert log.team.params.rho3 == (0.003 if arm == "robot-risk" else None)
+        assert log.risk_aware == (arm != "no-risk")
     written = json.loads((tmp_path / "summary.json").read_text())
     assert written == json.loads(json.dumps(summary))
     for experiment in ("exp1", "exp2"):
-        assert set(written[experiment]) == {"risk-aware", "no-risk"}
+        assert list(written[experiment]) == ARM_NAMES
         for arm in written[experiment].values():
             assert set(ARM_FIELDS) <= set(arm)
             assert arm["seeds"] == 2 and isinstance(arm["unobservable_runs"], int)
+            assert isinstance(arm["runs_losing_a_robot"], int)
             for name in ("failures", "final_delta", "mean_trace_P", "mean_distance",
                          "first_unobservable_step"):
                 assert set(arm[name]) == {"mean", "std"}
@@ -234,6 +256,7 @@ def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
         assert len(curve["tracking_quality"]) == len(curve["safety"]) == 2
         assert all(q > 0 for q in curve["tracking_quality"])
     assert written["tradeoff"]["failures_off"]["failures"] == [0.0, 0.0]
+    assert written["meta"]["rho3"] == 0.003
 
 
 def test_cli_reproduce_prints_the_headline_figures(tmp_path, capsys):

@@ -21,14 +21,15 @@ from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
 from mjtrack.sim.metrics import SERIES, run_figures, run_series
 
-ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps")
+ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps", "robot_risk")
 DASK_CONNECT_TIMEOUT = "10s"
 
 
 @dataclass(frozen=True)
 class Arm:
-    """One treatment: a name, the controller, and scenario options
-    (:meth:`Scenario.with_options`: ``risk_aware``, ``delta``, ``failure_scale``, ``steps``)."""
+    """One treatment: a name, the controller (a registered name or ``package.module:Class``)
+    and scenario options (:meth:`Scenario.with_options`: ``risk_aware``, ``delta``,
+    ``failure_scale``, ``steps``, ``robot_risk`` ρ3 of MODEL.md §12)."""
 
     name: str
     controller: str = "scp"
@@ -41,6 +42,15 @@ class Arm:
             raise InputError(f"arms.{name}", f"unknown option(s) {unknown}; allowed: "
                                              f"{list(ARM_OPTIONS)}")
         return cls(name, controller, tuple(sorted(options.items())))
+
+    def scenario(self, base: Scenario) -> Scenario:
+        """``base`` with this arm's options, validated."""
+        return base.with_options(**dict(self.options))
+
+    def resolve(self, base: Scenario) -> tuple[Scenario, type[controllers.Controller]]:
+        """The arm's scenario and controller class: what a run builds, so that a bad arm can
+        be refused before anything runs."""
+        return self.scenario(base), controllers.get(self.controller)
 
 
 @dataclass(frozen=True)
@@ -56,13 +66,15 @@ class Task:
 
 @dataclass
 class Run:
-    """One finished run: its per-step series, per-run figures and, when asked, its log."""
+    """One finished run: its per-step series, per-run figures, the controller's solve time
+    of each step (s; NaN where it failed) and, when asked, its log."""
 
     arm: str
     index: int
     seed: int
     series: dict
     figures: dict
+    solve_time: np.ndarray
     log: EpisodeLog | None = None
 
 
@@ -81,12 +93,12 @@ def run_seed(ensemble_seed: int, index: int) -> int:
 
 def run_task(task: Task) -> Run:
     """Run one episode (in a worker); the log travels back only when the task keeps it."""
-    sc = task.scenario.with_options(seed=task.seed, **dict(task.arm.options))
+    sc = task.arm.scenario(task.scenario).with_options(seed=task.seed)
     controller = controllers.create(task.arm.controller, sc.n_robots, sc.n_targets)
     log = run_episode(sc, controller, task.arm.controller)
     series = run_series(log)
     return Run(task.arm.name, task.index, task.seed, series, run_figures(series),
-               log if task.keep_log else None)
+               log.solve_time.copy(), log if task.keep_log else None)
 
 
 def stat(values) -> dict:
@@ -124,8 +136,9 @@ class Ensemble:
     def summary(self, arm: str) -> dict:
         """The arm's figures across runs: STAT = {"mean", "std"} of each per-run figure of
         :func:`run_figures`; ``first_unobservable_step`` over the runs that became
-        unobservable, counted in ``unobservable_runs``, and ``first_failure_step`` over the
-        runs that lost a sensor."""
+        unobservable, counted in ``unobservable_runs``, ``first_failure_step`` over the
+        runs that lost a sensor, and ``runs_losing_a_robot`` the runs in which some robot
+        lost all its deployed sensors."""
         figures = [run.figures for run in self.runs[arm]]
         first = [f["first_unobservable_step"] for f in figures]
         out = {"seeds": len(figures),
@@ -137,7 +150,15 @@ class Ensemble:
         out["unobservable_runs"] = sum(step is not None for step in first)
         out["first_unobservable_step"] = stat(first)
         out["first_failure_step"] = stat(f["first_failure_step"] for f in figures)
+        out["runs_losing_a_robot"] = sum(f["robots_lost"] > 0 for f in figures)
         return out
+
+    def median_solve_ms(self, arm: str) -> float | None:
+        """The median, over every step of every run of the arm, of the controller's solve
+        time in ms (steps where it failed left out; None when none is left)."""
+        times = np.concatenate([run.solve_time for run in self.runs[arm]] or [np.empty(0)])
+        times = times[np.isfinite(times)]
+        return float(1e3 * np.median(times)) if times.size else None
 
 
 class _LocalPool:

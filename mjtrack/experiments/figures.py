@@ -13,11 +13,24 @@ from mjtrack.plots import failure_lines, save_png, trace_per_target, trails  # n
 from mjtrack.sim.log import EpisodeLog  # noqa: E402
 from mjtrack.sim.metrics import nearest_target_distance  # noqa: E402
 
-ARM_COLOURS = {"risk-aware": "tab:blue", "no-risk": "tab:red"}
+ARM_COLOURS = {"risk-aware": "tab:blue", "no-risk": "tab:red", "robot-risk": "tab:green"}
+PALETTE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 
 
-def _colour(arm: str, k: int) -> str:
-    return ARM_COLOURS.get(arm, f"C{k}")
+def arm_colours(arms) -> dict[str, str]:
+    """One colour per arm: the paper's arms keep theirs in every figure, any other arm takes
+    the next palette colour that no arm of the figure has, so no two arms share one (up to
+    ten arms; beyond, the palette repeats)."""
+    taken = {ARM_COLOURS[arm] for arm in arms if arm in ARM_COLOURS}
+    free = iter([c for c in PALETTE if c not in taken] or PALETTE)
+    out = {}
+    for arm in arms:
+        if arm in ARM_COLOURS:
+            out[arm] = ARM_COLOURS[arm]
+        else:
+            out[arm] = next(free, None) or PALETTE[len(out) % len(PALETTE)]
+    return out
 
 
 def trails_side_by_side(logs: dict[str, EpisodeLog], path: Path) -> Path:
@@ -44,8 +57,9 @@ def comparison(logs: dict[str, EpisodeLog], path: Path) -> Path:
     """The paper's comparison figure: total tracking error and Δ over time for both arms of
     one run, failures marked in each arm's colour."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for k, (arm, log) in enumerate(logs.items()):
-        colour = _colour(arm, k)
+    colours = arm_colours(logs)
+    for arm, log in logs.items():
+        colour = colours[arm]
         top.semilogy(log.filter_trace().sum(axis=1), color=colour, label=arm)
         bottom.step(np.arange(len(log.delta)), log.delta, where="post", color=colour,
                     label=arm)
@@ -91,11 +105,12 @@ def ensemble_bands(ensemble: Ensemble, path: Path) -> Path:
     """The paper's ensemble figure: mean ± 1 std over runs of the team tracking error and
     of Δ for each arm, and of the sensors lost so far."""
     fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-    for k, arm in enumerate(ensemble.arms):
+    colours = arm_colours(ensemble.arms)
+    for arm in ensemble.arms:
         if not ensemble.runs[arm]:
             continue
         bands = ensemble.bands(arm)
-        colour = _colour(arm, k)
+        colour = colours[arm]
         label = f"{arm} ({len(ensemble.runs[arm])} runs)"
         _band(axes[0], bands["team_trace_P"], colour, label, log_scale=True)
         _band(axes[1], bands["delta"], colour, label)

@@ -21,9 +21,17 @@ EXPERIMENTS = ("exp1", "exp2", "tradeoff")
 SCENARIOS = {"exp1": "paper-exp1", "exp2": "paper-exp2", "tradeoff": "paper-exp1"}
 DEFAULT_SEEDS = {"exp1": 10, "exp2": 10, "tradeoff": 3}
 TRADEOFF_DELTAS = (0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
-ARMS = (Arm.of("risk-aware"), Arm.of("no-risk", risk_aware=False))
+DEFAULT_RHO3 = 0.002
 ARM_FIELDS = ("seeds", "failures", "final_delta", "mean_trace_P", "mean_distance",
-              "unobservable_runs", "first_unobservable_step")
+              "unobservable_runs", "first_unobservable_step", "runs_losing_a_robot")
+VIDEO_SIZE = (1920, 720)
+
+
+def paper_arms(rho3: float = DEFAULT_RHO3) -> tuple[Arm, ...]:
+    """The paper's two arms, risk-aware and its no-risk ablation, and beyond the paper the
+    risk-aware program with the per-robot risk bound ρ3 (MODEL.md §12)."""
+    return (Arm.of("risk-aware"), Arm.of("no-risk", risk_aware=False),
+            Arm.of("robot-risk", robot_risk=rho3))
 
 
 def tradeoff_arms(deltas, failure_scale: float) -> list[Arm]:
@@ -50,6 +58,14 @@ def tradeoff_curves(ensemble: Ensemble, deltas) -> dict:
     return curves
 
 
+def provenance() -> dict:
+    """Where and when a result was made: the machine, mjtrack's version, the finish time."""
+    return {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, "
+                       f"Python {platform.python_version()}",
+            "mjtrack": mjtrack.__version__,
+            "finished": datetime.now(UTC).isoformat(timespec="seconds")}
+
+
 def arm_summary(ensemble: Ensemble, arm: str) -> dict:
     """ARM of summary.json: the documented fields first, then the extra ones."""
     summary = ensemble.summary(arm)
@@ -59,14 +75,17 @@ def arm_summary(ensemble: Ensemble, arm: str) -> dict:
 
 class Reproduction:
     """Runs the chosen experiments into ``out``; ``steps`` shortens every run and
-    ``deltas`` replaces the trade-off's Δ values (both for quick checks). ``progress(name,
-    total)``, when given, returns a bar (``update(1)``, ``close()``) for each ensemble's runs
-    and for the video's frames."""
+    ``deltas`` replaces the trade-off's Δ values (both for quick checks); ``rho3`` is the
+    robot-risk arm's bound. ``video_size`` must split into one even-width pane per arm.
+    ``progress(name, total)``, when given, returns a bar (``update(1)``, ``close()``) for
+    each ensemble's runs and for the video's frames."""
 
     def __init__(self, out, seeds: int | None = None, workers: int | None = None,
                  dask: str | None = None, steps: int | None = None, deltas=None,
-                 video_size=(1280, 720), progress: Callable | None = None,
-                 say: Callable[[str], None] = print):
+                 rho3: float = DEFAULT_RHO3, video_size=VIDEO_SIZE,
+                 progress: Callable | None = None, say: Callable[[str], None] = print):
+        from mjtrack.render.video import check_options
+
         for name, value in (("seeds", seeds), ("steps", steps)):
             if value is not None and not (isinstance(value, int) and value >= 1):
                 raise InputError(name, f"must be a whole number >= 1, got {value!r}")
@@ -76,6 +95,11 @@ class Reproduction:
         self.deltas = tuple(deltas) if deltas else TRADEOFF_DELTAS
         if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
             raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
+        if not (isinstance(rho3, int | float) and np.isfinite(rho3) and rho3 > 0):
+            raise InputError("rho3", f"must be a positive number, got {rho3!r}")
+        self.rho3 = rho3
+        self.arms = paper_arms(rho3)
+        check_options(30, video_size, 0, 1.0, len(self.arms))
         self.video_size = video_size
         self.progress = progress
         self.say = say
@@ -109,11 +133,11 @@ class Reproduction:
 
         folder = self.out / "exp1"
         folder.mkdir(parents=True, exist_ok=True)
-        ensemble = self._ensemble("exp1", ARMS, keep_logs=1)
+        ensemble = self._ensemble("exp1", self.arms, keep_logs=1)
         logs = {arm: runs[0].log for arm, runs in ensemble.runs.items()
                 if runs and runs[0].index == 0}
         figures.ensemble_bands(ensemble, folder / "ensemble.png")
-        if len(logs) == len(ARMS):
+        if len(logs) == len(self.arms):
             for arm, log in logs.items():
                 log.save(folder / f"{arm}-run0")
             figures.trails_side_by_side(logs, folder / "trails.png")
@@ -134,14 +158,14 @@ class Reproduction:
         else:
             self.say("exp1: run 0 failed in an arm; its trails, video and comparison "
                      "figures are not drawn")
-        return {arm.name: arm_summary(ensemble, arm.name) for arm in ARMS}
+        return {arm.name: arm_summary(ensemble, arm.name) for arm in self.arms}
 
     def exp2(self) -> dict:
         folder = self.out / "exp2"
         folder.mkdir(parents=True, exist_ok=True)
-        ensemble = self._ensemble("exp2", ARMS)
+        ensemble = self._ensemble("exp2", self.arms)
         figures.ensemble_bands(ensemble, folder / "ensemble.png")
-        return {arm.name: arm_summary(ensemble, arm.name) for arm in ARMS}
+        return {arm.name: arm_summary(ensemble, arm.name) for arm in self.arms}
 
     def tradeoff(self) -> dict:
         folder = self.out / "tradeoff"
@@ -166,14 +190,11 @@ class Reproduction:
             "experiments": chosen,
             "seeds": {name: DEFAULT_SEEDS[name] if self.seeds is None else self.seeds
                       for name in chosen},
-            "steps": self.steps, "tradeoff_deltas": list(self.deltas),
+            "steps": self.steps, "tradeoff_deltas": list(self.deltas), "rho3": self.rho3,
             "workers": self.workers, "dask": self.dask,
             "wall_s": time.perf_counter() - started,
             "timings_s": self.timings,
-            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, "
-                       f"Python {platform.python_version()}",
-            "mjtrack": mjtrack.__version__,
-            "finished": datetime.now(UTC).isoformat(timespec="seconds"),
+            **provenance(),
         }
         (self.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
         return summary

@@ -10,9 +10,9 @@ if TYPE_CHECKING:
 
 FIGURES = ("failures", "final_delta", "mean_trace_P", "mean_distance", "closest_robot_distance",
            "farthest_robot_distance", "first_unobservable_step", "first_failure_step",
-           "tracking_quality", "safety")
+           "tracking_quality", "safety", "robots_lost")
 SERIES = ("trace_P", "team_trace_P", "delta", "failures", "distance", "tracking_quality",
-          "safety")
+          "safety", "robot_sensors")
 
 
 def nearest_target_distance(robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -34,7 +34,8 @@ def run_series(log: "EpisodeLog") -> dict[str, np.ndarray]:
     """Per-step series of one run. Per step t = 0..K−1: ``trace_P`` Tr(P_j) of the filter's
     posterior (K×M), ``team_trace_P`` their sum, ``tracking_quality`` and ``safety`` of the
     generated configuration. Per state t = 0..K: ``delta`` Δ, ``failures`` sensors lost so
-    far, ``distance`` each robot's distance to its nearest true target (×N)."""
+    far, ``distance`` each robot's distance to its nearest true target and ``robot_sensors``
+    its working sensors Σ_l Γ_il (×N)."""
     trace = log.filter_trace()
     lost = np.zeros(log.steps + 1)
     for step in log.failures[:, 0]:
@@ -42,7 +43,8 @@ def run_series(log: "EpisodeLog") -> dict[str, np.ndarray]:
     quality, safety = configuration_quality(log)
     return {"trace_P": trace, "team_trace_P": trace.sum(axis=1), "delta": log.delta.copy(),
             "failures": lost, "distance": nearest_target_distance(log.robots, log.targets),
-            "tracking_quality": quality, "safety": safety}
+            "tracking_quality": quality, "safety": safety,
+            "robot_sensors": log.gamma.sum(axis=2).astype(float)}
 
 
 def run_figures(series: dict[str, np.ndarray]) -> dict:
@@ -52,10 +54,12 @@ def run_figures(series: dict[str, np.ndarray]) -> dict:
     the ``closest_robot_distance`` and ``farthest_robot_distance`` (each robot's distance
     averaged over steps, the least and the largest), ``first_unobservable_step`` the first t
     with Δ ≤ 0 and ``first_failure_step`` the first t with a sensor lost (None when never),
-    and the trade-off's ``tracking_quality`` and ``safety`` averaged over steps."""
+    the trade-off's ``tracking_quality`` and ``safety`` averaged over steps, and
+    ``robots_lost`` the robots deployed with a sensor (Σ_l Γ⁰_il > 0) that end with none."""
     unobservable = np.flatnonzero(series["delta"] <= 0)
     failed = np.flatnonzero(series["failures"] > 0)
     per_robot = series["distance"].mean(axis=0)
+    sensors = series["robot_sensors"]
     return {
         "failures": int(series["failures"][-1]),
         "final_delta": float(series["delta"][-1]),
@@ -67,6 +71,7 @@ def run_figures(series: dict[str, np.ndarray]) -> dict:
         "first_failure_step": int(failed[0]) if failed.size else None,
         "tracking_quality": float(series["tracking_quality"].mean()),
         "safety": float(series["safety"].mean()),
+        "robots_lost": int(np.sum((sensors[0] > 0) & (sensors[-1] == 0))),
     }
 
 
@@ -75,7 +80,7 @@ def episode_summary(log: "EpisodeLog") -> dict:
     no step has none), the controller's statuses, its median solve time and the mean time
     of each part of a step."""
     figures = (run_figures(run_series(log)) if log.steps
-               else {**dict.fromkeys(FIGURES), "failures": 0})
+               else {**dict.fromkeys(FIGURES), "failures": 0, "robots_lost": 0})
     solved = log.solve_time[np.isfinite(log.solve_time)]
 
     def mean(values):

@@ -1,0 +1,165 @@
+"""``mjtrack compare``: compare.json against figures computed by hand from the runs' logs,
+paired arms, the printed table, and bad arms refused before anything runs."""
+
+import json
+import math
+import statistics
+
+import numpy as np
+import pytest
+
+from mjtrack import scenario as scenarios
+from mjtrack.cli import add_run_options, build_parser, main
+from mjtrack.experiments.compare import Comparison, parse_arm, parse_arms
+from mjtrack.experiments.ensemble import run_seed
+from mjtrack.experiments.reproduce import ARM_FIELDS
+
+STEPS = 5
+SEEDS = 2
+ARM_TEXTS = ["paper=--controller scp", "no-risk=--no-risk",
+             "robot-risk=--robot-risk 0.002 --controller mjtrack.controllers.scp:SCPController"]
+
+
+@pytest.fixture(scope="module")
+def harsh_file(tmp_path_factory):
+    """paper-exp1 with failures a thousand times likelier: robots lose all their sensors."""
+    text = scenarios.resolve("paper-exp1").read_text()
+    text = text.replace("name: paper-exp1", "name: harsh").replace(
+        "failure_scale: 1.0", "failure_scale: 1000.0")
+    path = tmp_path_factory.mktemp("scenario") / "harsh.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory, harsh_file):
+    out = tmp_path_factory.mktemp("compare")
+    comparison = Comparison(["paper-exp1", harsh_file], parse_arms(ARM_TEXTS, add_run_options),
+                            out, seeds=SEEDS, steps=STEPS, workers=1, keep_logs=SEEDS,
+                            say=lambda _: None)
+    result = comparison.run()
+    return comparison, result, json.loads((out / "compare.json").read_text()), out
+
+
+def population_std(values):
+    mean = sum(values) / len(values)
+    return math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+
+
+def by_hand(log):
+    n = log.robots.shape[1]
+    team = [sum(np.trace(log.covariance[t, j]) for j in range(log.covariance.shape[1]))
+            for t in range(log.steps)]
+    per_robot = [sum(min(math.dist(log.robots[t, i], target) for target in log.targets[t])
+                     for t in range(log.steps + 1)) / (log.steps + 1) for i in range(n)]
+    unobservable = [t for t in range(log.steps + 1) if log.delta[t] <= 0]
+    lost_robots = [i for i in range(n) if log.gamma[0, i].sum() > 0 and log.gamma[-1, i].sum() == 0]
+    return {"failures": len(log.failures), "final_delta": float(log.delta[-1]),
+            "mean_trace_P": sum(team) / len(team), "closest_robot_distance": min(per_robot),
+            "unobservable": bool(unobservable), "loses_a_robot": bool(lost_robots)}
+
+
+def test_compare_json_matches_the_runs_logs_by_hand(compared):
+    comparison, result, written, out = compared
+    assert written == json.loads(json.dumps(result))
+    assert set(written) == {"paper-exp1", "harsh", "meta"}
+    for name in ("paper-exp1", "harsh"):
+        assert list(written[name]) == ["paper", "no-risk", "robot-risk"]
+        assert (out / f"{name}-bands.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        for label, arm in written[name].items():
+            assert set(ARM_FIELDS) | {"median_solve_ms", "failed_runs"} <= set(arm)
+            logs = [run.log for run in comparison.ensembles[name].runs[label]]
+            assert len(logs) == arm["seeds"] == SEEDS and arm["failed_runs"] == 0
+            hand = [by_hand(log) for log in logs]
+            for key in ("failures", "final_delta", "mean_trace_P", "closest_robot_distance"):
+                values = [h[key] for h in hand]
+                assert arm[key]["mean"] == pytest.approx(sum(values) / SEEDS, rel=1e-12)
+                assert arm[key]["std"] == pytest.approx(population_std(values), abs=1e-12)
+            assert arm["unobservable_runs"] == sum(h["unobservable"] for h in hand)
+            assert arm["runs_losing_a_robot"] == sum(h["loses_a_robot"] for h in hand)
+            times = [1e3 * t for log in logs for t in log.solve_time if math.isfinite(t)]
+            assert arm["median_solve_ms"] == pytest.approx(statistics.median(times), rel=1e-12)
+    assert written["harsh"]["no-risk"]["runs_losing_a_robot"] == SEEDS
+    assert written["paper-exp1"]["paper"]["runs_losing_a_robot"] == 0
+    meta = written["meta"]
+    assert meta["seeds"] == SEEDS and meta["steps"] == STEPS
+    assert meta["arms"]["robot-risk"] == {
+        "controller": "mjtrack.controllers.scp:SCPController", "options": {"robot_risk": 0.002}}
+    assert meta["scenarios"]["harsh"]["run_seeds"] == [run_seed(0, k) for k in range(SEEDS)]
+
+
+def test_arms_run_as_their_options_say_on_paired_seeds(compared):
+    comparison = compared[0]
+    for name in ("paper-exp1", "harsh"):
+        runs = comparison.ensembles[name].runs
+        for k in range(SEEDS):
+            logs = {label: runs[label][k].log for label in runs}
+            assert {log.seed for log in logs.values()} == {run_seed(0, k)}
+            first = logs["paper"]
+            for log in logs.values():
+                assert np.array_equal(log.targets, first.targets)
+                assert log.steps == STEPS
+            assert logs["paper"].risk_aware and not logs["no-risk"].risk_aware
+            assert logs["robot-risk"].team.params.rho3 == 0.002
+            assert logs["paper"].team.params.rho3 is None
+        assert not np.array_equal(runs["paper"][0].log.targets, runs["paper"][1].log.targets)
+
+
+def test_an_arm_takes_the_options_of_mjtrack_run():
+    words = ["--controller", "snopt", "--no-risk", "--robot-risk", "0.01", "--steps", "7"]
+    arm = parse_arm("x=" + " ".join(words), add_run_options)
+    assert arm.controller == "snopt"
+    assert dict(arm.options) == {"risk_aware": False, "robot_risk": 0.01, "steps": 7}
+    run = build_parser().parse_args(["run", "paper-exp1", *words])
+    assert (run.controller, run.no_risk, run.robot_risk, run.steps) == ("snopt", True, 0.01, 7)
+    assert parse_arm("plain=", add_run_options).options == ()
+
+
+@pytest.mark.parametrize("arms, message", [
+    (["ok=--no-risk", "bad=--outt x"], "--arm bad: '--outt x': not a run option"),
+    (["bad=--out x"], "--arm bad: '--out x': not a run option"),
+    (["bad=--render"], "--arm bad: '--render': not a run option"),
+    (["bad=--seed 3"], "--arm bad: '--seed 3': not a run option"),
+    (["bad=--controller nope"], "--arm bad: controller: unknown controller 'nope'"),
+    (["bad=--controller no_such_module:Cls"], "--arm bad: controller: no_such_module:Cls: "
+                                              "cannot import"),
+    (["bad=--robot-risk high"], "--arm bad: argument --robot-risk: invalid float value"),
+    (["bad=--robot-risk 0"], "--arm bad: robot_risk: must be positive"),
+    (["bad=--steps 0"], "--arm bad: steps:"),
+    (["bad=--no-risk 'open"], "--arm bad: cannot split"),
+    (["twice=--no-risk", "twice=--controller hold"], "--arm twice: label given twice"),
+    (["no label here"], "--arm no label here: expected LABEL='RUN OPTIONS'"),
+    (["=--no-risk"], "--arm =--no-risk: expected LABEL='RUN OPTIONS'"),
+])
+def test_bad_arms_exit_2_before_anything_runs(tmp_path, capsys, arms, message):
+    out = tmp_path / "out"
+    argv = ["compare", "paper-exp1", "--seeds", "1", "--out", str(out), "--quiet"]
+    for arm in arms:
+        argv += ["--arm", arm]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    [line] = captured.err.strip().splitlines()
+    assert line.startswith(f"mjtrack: error: {message}"), line
+    assert captured.out == "" and not out.exists()
+
+
+def test_cli_compare_prints_a_table_per_scenario(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["compare", "paper-exp1", "paper-exp2", "--arm", "still=--controller hold",
+                 "--arm", "scp-no-risk=--no-risk --steps 2", "--seeds", "1", "--steps", "3",
+                 "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    written = json.loads((out / "compare.json").read_text())
+    for name in ("paper-exp1", "paper-exp2"):
+        lines = printed.split(f"{name}: 1 paired seeds per arm")[1].strip().splitlines()
+        assert lines[1].split()[:3] == ["arm", "sensors", "lost"]
+        for row, label in zip(lines[2:4], ("still", "scp-no-risk"), strict=True):
+            arm = written[name][label]
+            cells = row.split("  ")
+            assert cells[0] == label
+            assert f"{arm['failures']['mean']:.3g} ± {arm['failures']['std']:.2g}" in row
+            assert f"{arm['mean_trace_P']['mean']:.3g} ± " in row
+            assert f"  {arm['runs_losing_a_robot']}/1  " in row
+            assert row.rstrip().endswith(f"{arm['median_solve_ms']:.3g}")
+    assert written["meta"]["arms"]["scp-no-risk"]["options"] == {"risk_aware": False,
+                                                                 "steps": 2}
