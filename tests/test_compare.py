@@ -10,7 +10,7 @@ import pytest
 
 from mjtrack import scenario as scenarios
 from mjtrack.cli import add_run_options, build_parser, main
-from mjtrack.experiments.compare import Comparison, parse_arm, parse_arms
+from mjtrack.experiments.compare import Comparison, parse_arm, parse_arms, table
 from mjtrack.experiments.ensemble import run_seed
 from mjtrack.experiments.reproduce import ARM_FIELDS
 
@@ -163,3 +163,16 @@ def test_cli_compare_prints_a_table_per_scenario(tmp_path, capsys):
             assert row.rstrip().endswith(f"{arm['median_solve_ms']:.3g}")
     assert written["meta"]["arms"]["scp-no-risk"]["options"] == {"risk_aware": False,
                                                                  "steps": 2}
+
+
+def test_the_table_prints_a_std_below_rounding_as_zero():
+    arm = {"seeds": 3, "failed_runs": 1, "unobservable_runs": 0, "runs_losing_a_robot": 2,
+           "median_solve_ms": None,
+           "failures": {"mean": 3.0, "std": 0.0},
+           "final_delta": {"mean": 0.318, "std": 5.6e-17},
+           "mean_trace_P": {"mean": 2.68, "std": 0.0589},
+           "closest_robot_distance": {"mean": None, "std": None}}
+    lines = table("s", {"a": arm}).splitlines()
+    assert lines[0].startswith("s: 4 paired seeds per arm")
+    cells = [cell.strip() for cell in lines[2].split("  ") if cell.strip()]
+    assert cells == ["a", "3 ± 0", "0.318 ± 0", "2.68 ± 0.059", "0/3", "2/3", "n/a", "n/a"]

@@ -180,10 +180,13 @@ class Comparison:
         return result
 
 
-def _stat(stat: dict, digits: int = 3) -> str:
+def _stat(stat: dict) -> str:
+    """``mean ± std``; a std below rounding (the same figure in every run, summed in a
+    different order) prints as 0."""
     if stat["mean"] is None:
         return "n/a"
-    return f"{stat['mean']:.{digits}g} ± {stat['std']:.2g}"
+    std = stat["std"] if stat["std"] > 1e-12 * max(1.0, abs(stat["mean"])) else 0.0
+    return f"{stat['mean']:.3g} ± {std:.2g}"
 
 
 def table(name: str, arms: dict[str, dict]) -> str:
