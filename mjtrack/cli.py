@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="shorten every run to this many steps")
     p.add_argument("--deltas", type=float, nargs="+", metavar="Δ",
                    help="the trade-off's fixed Δ values (default 0.05 … 3)")
-    p.add_argument("--rho3", type=float, default=0.002,
+    p.add_argument("--rho3", type=float,
                    help="the robot-risk arm's per-robot bound ρ3 (default 0.002)")
     p.add_argument("--size", default="1920x720",
                    help="the exp1 video's WIDTHxHEIGHT, 3 even-width panes (default 1920x720)")

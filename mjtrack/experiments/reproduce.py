@@ -76,13 +76,13 @@ def arm_summary(ensemble: Ensemble, arm: str) -> dict:
 class Reproduction:
     """Runs the chosen experiments into ``out``; ``steps`` shortens every run and
     ``deltas`` replaces the trade-off's Δ values (both for quick checks); ``rho3`` is the
-    robot-risk arm's bound. ``video_size`` must split into one even-width pane per arm.
-    ``progress(name, total)``, when given, returns a bar (``update(1)``, ``close()``) for
-    each ensemble's runs and for the video's frames."""
+    robot-risk arm's bound (default 0.002). ``video_size`` must split into one even-width
+    pane per arm. ``progress(name, total)``, when given, returns a bar (``update(1)``,
+    ``close()``) for each ensemble's runs and for the video's frames."""
 
     def __init__(self, out, seeds: int | None = None, workers: int | None = None,
                  dask: str | None = None, steps: int | None = None, deltas=None,
-                 rho3: float = DEFAULT_RHO3, video_size=VIDEO_SIZE,
+                 rho3: float | None = None, video_size=VIDEO_SIZE,
                  progress: Callable | None = None, say: Callable[[str], None] = print):
         from mjtrack.render.video import check_options
 
@@ -95,6 +95,7 @@ class Reproduction:
         self.deltas = tuple(deltas) if deltas else TRADEOFF_DELTAS
         if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
             raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
+        rho3 = DEFAULT_RHO3 if rho3 is None else rho3
         if not (isinstance(rho3, int | float) and np.isfinite(rho3) and rho3 > 0):
             raise InputError("rho3", f"must be a positive number, got {rho3!r}")
         self.rho3 = rho3
