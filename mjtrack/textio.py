@@ -44,13 +44,15 @@ def load_json(path) -> object:
 def parse_yaml(text: str, source: str) -> object:
     """Decode YAML with a safe loader that refuses duplicate keys and bounds depth and the
     values that aliases expand to."""
-    loader = _Loader(text)
     try:
-        data = loader.get_single_data()
+        # the reader checks the text for unprintable characters as it is built
+        loader = _Loader(text)
+        try:
+            data = loader.get_single_data()
+        finally:
+            loader.dispose()
     except (yaml.YAMLError, ValueError, RecursionError) as error:
         raise InputError(source, f"is not valid YAML ({_first_line(error)})") from None
-    finally:
-        loader.dispose()
     check_size(data, source)
     return data
 

@@ -71,6 +71,8 @@ LAUGHS = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
     ("duplicate.yaml", b"name: a\nname: b\n", "twice"),
     ("digits.yaml", b"steps: " + b"9" * 400 + b"\n", "digits"),
     ("huge-digits.yaml", b"steps: " + b"9" * 5000 + b"\n", "digits"),
+    ("nul.yaml", b"\x00", "unacceptable character"),
+    ("control.yaml", b"name: a\x07b\n", "unacceptable character"),
     ("binary.json", b"\xff\xfe{\x00}\x00", "not UTF-8"),
     ("deep.json", b"[" * 5000 + b"]" * 5000, "deeper"),
     ("duplicate.json", b'{"format": "mjtrack-step/1", "format": "x"}', "twice"),
