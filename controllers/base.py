@@ -59,14 +59,13 @@ class StepResult:
     solve_time_s: float
     evaluation: Evaluation
     iterations: int = 0
-    setup_time_s: float | None = None
     diagnostics: dict = field(default_factory=dict)
     error: str = ""
 
     def to_json(self, controller: str) -> dict:
         return answer(controller, self.status, self.x, self.evaluation,
                       solve_time_s=self.solve_time_s, iterations=self.iterations,
-                      setup_time_s=self.setup_time_s, diagnostics=self.diagnostics or None,
+                      diagnostics=self.diagnostics or None,
                       error=self.error or None)
 
 
@@ -125,7 +124,6 @@ class Controller(abc.ABC):
     def __init__(self, n_robots: int, n_targets: int):
         self.n_robots = int(n_robots)
         self.n_targets = int(n_targets)
-        self.setup_time_s: float | None = None
 
     @abc.abstractmethod
     def solve(self, problem: StepProblem) -> Solution:
@@ -170,8 +168,7 @@ class Controller(abc.ABC):
                 error = f"{type(exc).__name__}: {exc}"
         x0 = hold_position(problem)
         return StepResult(x=x0, status="controller_error", solve_time_s=elapsed,
-                          evaluation=problem.evaluate(x0), setup_time_s=self.setup_time_s,
-                          error=error[:2000])
+                          evaluation=problem.evaluate(x0), error=error[:2000])
 
     def _answer(self, problem: StepProblem, solution, elapsed: float) -> StepResult:
         if not isinstance(solution, Solution):
@@ -191,7 +188,7 @@ class Controller(abc.ABC):
             diagnostics = {"error": f"diagnostics are not JSON data ({exc})"}
         return StepResult(x=x, status=settle_status(problem, x, flags), solve_time_s=elapsed,
                           evaluation=problem.evaluate(x), iterations=int(iterations),
-                          setup_time_s=self.setup_time_s, diagnostics=diagnostics)
+                          diagnostics=diagnostics)
 
 
 class _Refused(Exception):

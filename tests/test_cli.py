@@ -58,3 +58,12 @@ def test_console_script_has_no_traceback(tmp_path):
     run = subprocess.run([exe, "check", str(bad)], capture_output=True, text=True)
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert "sensors" in run.stderr
+
+
+def test_solve_step_answer_has_exactly_the_format_fields(capsys):
+    assert main(["solve-step", str(DATA / "paper-exp1-step0.json")]) == 0
+    answer = json.loads(capsys.readouterr().out)
+    assert set(answer) == {"format", "controller", "status", "x", "delta1", "delta2",
+                           "objective", "trace_P", "trace_Oinv", "sensing_margin",
+                           "max_violation", "delta3", "robot_risk", "solve_time_s",
+                           "iterations", "diagnostics"}
