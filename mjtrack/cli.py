@@ -442,7 +442,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="a bundled scenario's name or a scenario file")
     add_run_options(p)
     p.add_argument("--seed", type=int)
-    p.add_argument("--out", help="output folder (default renders/<scenario>-<controller>-<seed>)")
+    p.add_argument("--out", help="output folder (default renders/<scenario>-<controller>"
+                                 "[-no-risk][-rho3-RHO3]-<seed>)")
     p.add_argument("--dump-step", type=int, metavar="T",
                    help="also write step T's problem as a step file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -1,10 +1,14 @@
-"""The README's Quick start is exactly two commands, CI runs the second, and the first works."""
+"""The README's Quick start is exactly two commands, CI runs the second, and the first works;
+its Usage block names every command and option the command line has."""
 
 import re
 import subprocess
 
 import imageio_ffmpeg
+import pytest
 from conftest import ROOT
+
+from mjtrack.cli import build_parser
 
 
 def test_quick_start_is_make_demo_and_make_test():
@@ -30,3 +34,35 @@ def test_make_demo_runs_the_main_job(tmp_path):
     video = ROOT / "renders" / "paper-exp1.mp4"
     assert imageio_ffmpeg.count_frames_and_secs(str(video))[0] == 451
     assert f"video {video.relative_to(ROOT)}: 451 frames, 1280x720" in run.stdout
+
+
+def _usage_lines() -> dict:
+    """README's Usage block: each command's lines (a line indented under it continues it)."""
+    section = (ROOT / "README.md").read_text().split("## Usage", 1)[1]
+    block = re.search(r"```sh\n(.*?)```", section, re.S).group(1)
+    lines: dict = {}
+    command = None
+    for line in block.splitlines():
+        if line.startswith("mjtrack "):
+            command = line.split()[1]
+            lines[command] = lines.get(command, "") + " " + line.split("#")[0]
+        elif line.startswith(" ") and command is not None:
+            lines[command] += " " + line.split("#")[0]
+    return lines
+
+
+def _subcommands() -> dict:
+    action = next(a for a in build_parser()._actions if a.dest == "command")
+    return action.choices
+
+
+@pytest.mark.parametrize("command", sorted(_subcommands()))
+def test_usage_names_every_option_of_every_command(command):
+    usage = _usage_lines()
+    assert command in usage
+    options = [max(action.option_strings, key=len) for action in
+               _subcommands()[command]._actions
+               if action.option_strings and action.dest not in ("help", "debug")]
+    missing = [option for option in options if option not in usage[command].split()
+               and f"[{option}" not in usage[command]]
+    assert not missing, f"README's Usage line of {command} lacks {missing}"
