@@ -94,6 +94,30 @@ def test_no_working_sensor_is_prediction_only(rng):
     assert np.allclose(filt.cov, 1.5 * np.eye(2))
 
 
+def test_a_sensor_whose_noise_leaves_double_precision_is_left_out(rng):
+    """A robot 20 km from the estimate has R = 1/(w·e^{−λr}) beyond double precision for
+    every sensor: its rows carry no information (R → ∞, K → 0), and the update is the
+    hand-written one from the near robot alone, finite (it was NaN, a divergence at step 0
+    of a run with a large initial_cov)."""
+    near, far = np.array([[0.0, 1.0]]), np.array([[20000.0, 0.0]])
+    robots = np.vstack([near, far])
+    gamma = np.array([[0, 0, 1], [1, 1, 1]], dtype=np.int8)
+    filt = make_filter([[0.0, 0.0]], [np.eye(2)])
+    filt.predict()
+    prior_mean, prior_cov = filt.mean.copy(), filt.cov.copy()
+    with np.errstate(divide="ignore"):
+        z = sample(gamma, SENSORS, robots, np.zeros((1, 2)), rng)
+    assert filt.update(gamma, robots, z)
+    mean, cov = hand_update(prior_mean[0], prior_cov[0], z[0][:1], gamma[:1], near, SENSORS)
+    assert np.all(np.isfinite(filt.cov)) and np.all(np.isfinite(filt.mean))
+    assert np.allclose(filt.mean[0], mean, atol=1e-12)
+    assert np.allclose(filt.cov[0], cov, atol=1e-12)
+    only_far = make_filter([[0.0, 0.0]], [np.eye(2)])
+    only_far.predict()
+    assert not only_far.update(gamma[1:], far, [z[0][1:]])
+    assert np.array_equal(only_far.cov[0], prior_cov[0])
+
+
 def test_information_form_equals_filter_covariance(rng):
     for _ in range(20):
         problem = random_problem(rng, int(rng.integers(1, 6)), int(rng.integers(1, 4)),

@@ -237,9 +237,9 @@ def test_a_run_that_diverges_stops_at_the_first_non_finite_state_and_keeps_the_s
     from mjtrack.errors import DivergenceError
 
     sc = short(steps=150)
-    # A_j = 1.1·I: the estimates run away until the measurement information w·exp(−λr)
-    # underflows to 0 and the filter's update is no longer finite
-    exploding = replace(sc, targets=tuple(replace(t, transition=1.1 * np.eye(2))
+    # A_j = 1000·I (beyond the scenario's growth limit, so built by hand): P_j grows by 10⁶
+    # a step until it overflows
+    exploding = replace(sc, targets=tuple(replace(t, transition=1e3 * np.eye(2))
                                           for t in sc.targets))
     with pytest.raises(DivergenceError) as caught:
         run_episode(exploding, controllers.create("hold", 2, 2))

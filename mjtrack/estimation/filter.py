@@ -47,14 +47,20 @@ class TeamKalmanFilter:
 
         Rows are the working (robot i, type l) pairs in row-major order of Γ: robots in
         order, each robot's types in γ_i order (MODEL.md §2), R_ijl = 1 / (w_l·exp(−λ_l·r_ij)).
+        Also returns which rows carry information: a row whose R_ijl is beyond double
+        precision (an estimate so far away that w·e^{−λr} underflows) is left out, as R → ∞
+        leaves it, K → 0.
         """
         robot_index, type_index = np.nonzero(gamma)
         if robot_index.size == 0:
-            return None, None
+            return None, None, None
         distances = np.linalg.norm(robots[robot_index] - self.mean[j], axis=1)
         information = measurement_information(self.sensors.w[type_index],
                                               self.sensors.lam[type_index], distances)
-        return self.sensors.h[type_index], np.diag(1.0 / information)
+        with np.errstate(divide="ignore", over="ignore"):
+            variance = 1.0 / information
+        used = np.isfinite(variance)
+        return self.sensors.h[type_index][used], np.diag(variance[used]), used
 
     def update(self, gamma: np.ndarray, robots: np.ndarray, measurements) -> bool:
         """Fuse ``measurements[j]`` (stacked y_ij, ordered as :meth:`measurement_model`).
@@ -64,11 +70,11 @@ class TeamKalmanFilter:
         """
         updated = False
         for j in range(self.n_targets):
-            h, r = self.measurement_model(gamma, robots, j)
-            if h is None:
+            h, r, used = self.measurement_model(gamma, robots, j)
+            if h is None or not used.any():
                 continue
             self.mean[j], self.cov[j] = kf_update(self.mean[j], self.cov[j],
-                                                  np.asarray(measurements[j]), r, h)
+                                                  np.asarray(measurements[j])[used], r, h)
             self.cov[j] = 0.5 * (self.cov[j] + self.cov[j].T)
             updated = True
         return updated
