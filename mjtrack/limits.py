@@ -35,6 +35,10 @@ MAGNITUDE = 1e9
 """The largest absolute value of any number in a scenario (its seed excepted) or a step file:
 coordinates (metres), covariances (m²), weights, bounds. Beyond it the products and squares
 the filter and the program form leave double precision."""
+VARIANCE = 1.0 / MAGNITUDE
+"""The smallest eigenvalue of a covariance (m²: P_j, Q_j, the true process noise, Σ_j): below
+it P⁻¹ and the 2×2 determinants the model forms leave double precision (a P_j of 1e-300·I
+evaluates to NaN)."""
 GROWTH = 1e6
 """The most a target's transition A_j may scale its state over a run, ρ(A_j)^steps: beyond
 it the filter's covariance leaves double precision."""

@@ -261,7 +261,7 @@ def from_dict(data, default_name: str = "scenario") -> Scenario:
         steps=v.integer(data.get("steps", 150), "steps", minimum=1, maximum=limits.STEPS),
         seed=v.integer(data.get("seed", 0), "seed", minimum=0, maximum=limits.SEED),
         control_period=control_period, timestep=timestep,
-        initial_cov=v.number(data.get("initial_cov", 1.0), "initial_cov", positive=True),
+        initial_cov=_initial_cov(data.get("initial_cov", 1.0)),
     )
     check_deployment(scenario.gamma_deploy(), scenario.gamma_deploy(), scenario.catalogue(),
                      np.array([t.transition for t in targets]), program.parameters.horizon,
@@ -319,10 +319,18 @@ def _robot(entry, where, names) -> Robot:
     return Robot(start=tuple(start), sensors=tuple(sensors))
 
 
+def _initial_cov(value) -> float:
+    """The scalar of P_j(0) = initial_cov·I, a covariance like the others."""
+    variance = v.number(value, "initial_cov", positive=True)
+    v.symmetric_positive_definite(variance * np.eye(DIM), "initial_cov")
+    return variance
+
+
 def _matrix_or_scalar(value, where) -> np.ndarray:
     if isinstance(value, int | float) and not isinstance(value, bool):
-        return v.number(value, where, positive=True) * np.eye(DIM)
-    matrix = v.array(value, where, (DIM, DIM))
+        matrix = v.number(value, where, positive=True) * np.eye(DIM)
+    else:
+        matrix = v.array(value, where, (DIM, DIM))
     v.symmetric_positive_definite(matrix, where)
     return matrix
 

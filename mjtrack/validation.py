@@ -9,6 +9,7 @@ from numbers import Real
 
 import numpy as np
 
+from mjtrack import limits
 from mjtrack.errors import InputError
 
 
@@ -102,6 +103,8 @@ def binary_matrix(value, field: str, shape: tuple) -> np.ndarray:
 
 
 def symmetric_positive_definite(matrix: np.ndarray, field: str) -> None:
+    """A covariance: symmetric, positive definite, and no eigenvalue below
+    ``limits.VARIANCE``."""
     scale = max(1.0, float(np.max(np.abs(matrix))))
     if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-9 * scale):
         raise InputError(field, "must be symmetric")
@@ -109,6 +112,10 @@ def symmetric_positive_definite(matrix: np.ndarray, field: str) -> None:
         np.linalg.cholesky(matrix)
     except np.linalg.LinAlgError:
         raise InputError(field, "must be positive definite") from None
+    smallest = float(np.linalg.eigvalsh(0.5 * (matrix + matrix.T))[0])
+    if smallest < limits.VARIANCE:
+        raise InputError(field, f"has an eigenvalue of {smallest:.3g}, below the limit of "
+                                f"{limits.VARIANCE:g} (see README, Limits)")
 
 
 def positive_entries(values: np.ndarray, field: str) -> None:
