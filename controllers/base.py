@@ -151,8 +151,10 @@ class Controller(abc.ABC):
         start = time.perf_counter()
         try:
             solution = self.solve(problem)
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plug-in's fault is reported
-            solution, error = None, f"solve raised {type(exc).__name__}: {exc}"
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - a plug-in's fault (SystemExit too) is reported
+            solution, error = None, f"solve raised {_message(exc)}"
         else:
             error = ""
         elapsed = time.perf_counter() - start
@@ -165,7 +167,7 @@ class Controller(abc.ABC):
             except _Refused as exc:
                 error = str(exc)
             except Exception as exc:  # noqa: BLE001 - a malformed Solution is reported
-                error = f"{type(exc).__name__}: {exc}"
+                error = _message(exc)
         x0 = hold_position(problem)
         return StepResult(x=x0, status="controller_error", solve_time_s=elapsed,
                           evaluation=problem.evaluate(x0), error=error[:2000])
@@ -193,6 +195,14 @@ class Controller(abc.ABC):
 
 class _Refused(Exception):
     """A Solution that is not an admissible answer; the message says why."""
+
+
+def _message(exc: BaseException) -> str:
+    """``Type: message`` of a plug-in's exception, even one whose message cannot be made."""
+    try:
+        return f"{type(exc).__name__}: {exc}"
+    except Exception:  # noqa: BLE001 - a plug-in's __str__ may fail too
+        return f"{type(exc).__name__} (its message could not be made)"
 
 
 def _kind(value) -> str:

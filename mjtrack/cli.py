@@ -565,7 +565,7 @@ def _run(args) -> int:
         _debug_traceback()
         _fail(f"a component called sys.exit({exit_.code!r})")
         return EXIT_FAILURE
-    except Exception as error:  # noqa: BLE001 - any other failure is one line, exit 1
+    except BaseException as error:  # noqa: BLE001 - any other failure is one line, exit 1
         _debug_traceback()
         _fail(_describe_error(error))
         return EXIT_FAILURE

@@ -55,7 +55,8 @@ def writable_file(path, field: str) -> Path:
 
 
 def check_dask_address(address: str) -> None:
-    """``SCHEME://HOST[:PORT]`` (tcp, tls, ws, wss, ucx), or ``HOST:PORT``."""
+    """``SCHEME://HOST:PORT`` (tcp, tls, ws, wss, ucx), or ``HOST:PORT``: Dask's client
+    needs the port, and a host name has no spaces."""
     text = address if "://" in address else f"tcp://{address}"
     try:
         parts = urlsplit(text)
@@ -64,7 +65,8 @@ def check_dask_address(address: str) -> None:
         raise InputError("--dask", f"{address[:80]!r} is not a scheduler address such as "
                                    f"tcp://HOST:8786 ({error})") from None
     if (parts.scheme not in DASK_SCHEMES or not parts.hostname or parts.path not in ("", "/")
-            or parts.query or parts.fragment or (port is not None and port == 0)):
+            or any(ch.isspace() for ch in parts.hostname)
+            or parts.query or parts.fragment or not port):
         raise InputError("--dask", f"{address[:80]!r} is not a scheduler address such as "
                                    "tcp://HOST:8786")
 

@@ -69,6 +69,20 @@ class Exits(Controller):
         sys.exit(3)
 
 
+class RaisesBaseException(Controller):
+    def solve(self, problem):
+        raise BaseException("neither an Exception nor SystemExit")
+
+
+class UnprintableError(Controller):
+    def solve(self, problem):
+        class Unprintable:
+            def __str__(self):
+                raise RuntimeError("no message")
+
+        raise ValueError(Unprintable())
+
+
 class ArrayDiagnostics(Controller):
     def solve(self, problem):
         return Solution(x=np.array(problem.robots),

@@ -180,7 +180,8 @@ def _must_not_run(*args, **kwargs):
 
 @pytest.mark.parametrize("name", [
     "Raises", "ReturnsNone", "NoneX", "StringX", "WrongShape", "NanX", "InfX", "TooFar",
-    "Mutates", "MutatesInPlace", "Exits", "BadIterations"])
+    "Mutates", "MutatesInPlace", "Exits", "RaisesBaseException", "UnprintableError",
+    "BadIterations"])
 def test_faulty_solve_is_a_controller_error_and_the_next_file_is_answered(name, capsys):
     code = main(["solve-step", str(STEP), str(STEP), "--controller", f"faulty_controllers:{name}"])
     captured = capsys.readouterr()
@@ -327,6 +328,9 @@ def test_corrupt_logs_each_get_a_line_and_a_good_one_is_rendered(tmp_path, capsy
     ["reproduce", "exp2", "--dask", "tcp://host:notaport"],
     ["reproduce", "exp2", "--dask", "http://host:8786"],
     ["reproduce", "exp2", "--dask", "tcp://:8786"],
+    ["reproduce", "exp2", "--dask", "not an address"],
+    ["reproduce", "exp2", "--dask", "tcp://scheduler"],
+    ["compare", "paper-exp1", "--arm", "a=--no-risk", "--dask", "garbage"],
 ])
 def test_unwritable_outputs_are_refused_before_any_work(args, tmp_path, capsys, monkeypatch):
     blocker = tmp_path / "a-file"
@@ -368,6 +372,14 @@ def test_read_only_folder_is_refused_before_the_run(tmp_path, capsys, monkeypatc
     (lambda d: d["targets"][0]["risk"].update(sigma=[[1e300, 0], [0, 1e300]]),
      "targets[0].risk.sigma[0][0]"),
     (lambda d: d["program"].update(w2=1e300), "program.w2"),
+    # covariances so small that P⁻¹ and their determinants leave double precision: every step
+    # was a solver_error (NaN f_j), and the run exited 0
+    (lambda d: d.update(initial_cov=1e-300), "initial_cov"),
+    (lambda d: d["targets"][0].update(filter_q=1e-300), "targets[0].filter_q"),
+    (lambda d: d["targets"][1].update(filter_q=[[2, 0], [0, 1e-12]]), "targets[1].filter_q"),
+    (lambda d: d["targets"][0].update(process_noise=1e-300), "targets[0].process_noise"),
+    (lambda d: d["targets"][0]["risk"].update(sigma=[[1e-300, 0], [0, 1e-300]]),
+     "targets[0].risk.sigma"),
 ])
 def test_overflowing_scenarios_are_refused_up_front(change, field):
     data = scenario_dict()
@@ -375,6 +387,17 @@ def test_overflowing_scenarios_are_refused_up_front(change, field):
     with pytest.raises(InputError) as caught:
         scenarios.from_dict(data)
     assert caught.value.field == field, str(caught.value)
+
+
+def test_a_step_file_covariance_below_the_limit_is_refused(tmp_path, capsys, exp1_step_dict):
+    """P_j⁻ = 1e-300·I evaluated to NaN f_j: 'hold' answered optimal with objective null."""
+    exp1_step_dict["targets"]["cov"][0] = [[1e-300, 0.0], [0.0, 1e-300]]
+    path = tmp_path / "tiny.json"
+    path.write_text(json.dumps(exp1_step_dict))
+    assert main(["solve-step", str(path), "--controller", "hold"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    one_error_line(captured, "targets.cov[0]", "eigenvalue", "limit")
 
 
 def test_a_slowly_growing_transition_is_refused_only_for_a_long_run(exp1):
@@ -419,6 +442,15 @@ def test_ctrl_c_keeps_the_answers_given_and_exits_130(tmp_path, capsys, monkeypa
     captured = capsys.readouterr()
     assert len(captured.out.splitlines()) == 1
     one_error_line(captured, "interrupted")
+
+
+def test_a_base_exception_outside_a_controller_is_one_line_exit_1(capsys, monkeypatch):
+    def escapes(args):
+        raise BaseException("from deep inside")
+
+    monkeypatch.setattr("mjtrack.cli.cmd_scenarios", escapes)
+    assert main(["scenarios"]) == 1
+    one_error_line(capsys.readouterr(), "BaseException: from deep inside")
 
 
 def test_an_internal_failure_is_one_line_and_debug_shows_the_traceback(capsys, monkeypatch):
