@@ -42,23 +42,43 @@ def test_sigint_is_held_within_the_block_and_raised_on_leaving():
     assert reached == ["end of block"]
 
 
-@pytest.mark.parametrize("delay", [2.0, 2.6, 3.2])
-def test_ctrl_c_during_a_run_stops_it_at_once_and_keeps_the_steps(tmp_path, delay):
+def _start_run(tmp_path):
+    """``mjtrack run`` of a long scenario in a child process, returned once it is stepping
+    (its progress bar has counted a step), with its standard error gathered in the
+    background."""
     scenario = tmp_path / "long.yaml"
     scenario.write_text(LONG)
-    out = tmp_path / "run"
     # a child started from Python keeps SIGINT's default disposition (a shell's background
     # job would ignore it)
     child = subprocess.Popen([sys.executable, "-m", "mjtrack.cli", "run", str(scenario),
-                              "--quiet", "--out", str(out)], cwd=ROOT,
+                              "--out", str(tmp_path / "run")], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(delay)
+    stepping, errors = threading.Event(), []
+
+    def gather():
+        for chunk in iter(lambda: child.stderr.read(64), ""):
+            errors.append(chunk)
+            if "/20000" in "".join(errors[-3:]) and " 0/20000" not in "".join(errors[-3:]):
+                stepping.set()
+        stepping.set()
+
+    threading.Thread(target=gather, daemon=True).start()
+    assert stepping.wait(60), "the run never started stepping"
+    return child, errors
+
+
+@pytest.mark.parametrize("extra", [0.1, 0.55, 1.0])
+def test_ctrl_c_during_a_run_stops_it_at_once_and_keeps_the_steps(tmp_path, extra):
+    child, errors = _start_run(tmp_path)
+    time.sleep(extra)
     sent = time.monotonic()
     child.send_signal(signal.SIGINT)
-    stdout, stderr = child.communicate(timeout=60)
-    assert child.returncode == 130, (stdout, stderr)
+    stdout = child.stdout.read()
+    child.wait(timeout=60)
+    stderr = "".join(errors)
+    assert child.returncode == 130, (stdout, stderr[-2000:])
     assert time.monotonic() - sent < 5.0
     assert "interrupted after" in stdout
     assert "Solver interrupted" not in stderr, "OSQP's own handler took the signal"
-    summary = json.loads((out / "summary.json").read_text())
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["interrupted"] and 0 < summary["steps"] < 20000
