@@ -176,3 +176,16 @@ def test_the_table_prints_a_std_below_rounding_as_zero():
     assert lines[0].startswith("s: 4 paired seeds per arm")
     cells = [cell.strip() for cell in lines[2].split("  ") if cell.strip()]
     assert cells == ["a", "3 ± 0", "0.318 ± 0", "2.68 ± 0.059", "0/3", "2/3", "n/a", "n/a"]
+
+
+@pytest.mark.parametrize("name", ["FailingInit", "ExitingInit"])
+def test_an_arm_whose_controller_cannot_be_built_stops_before_anything_runs(tmp_path, capsys,
+                                                                             name):
+    out = tmp_path / "out"
+    code = main(["compare", "paper-exp1", "--seeds", "1", "--out", str(out), "--quiet",
+                 "--arm", "ok=", "--arm", f"mine=--controller faulty_controllers:{name}"])
+    assert code == 1
+    captured = capsys.readouterr()
+    [line] = captured.err.strip().splitlines()
+    assert line.startswith("mjtrack: error: --arm mine: controller faulty_controllers:"), line
+    assert captured.out == "" and not out.exists()

@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from mjtrack import scenario as scenarios
-from mjtrack.errors import InputError
+from mjtrack.errors import ControllerError, InputError
 from mjtrack.experiments import figures
 from mjtrack.experiments.ensemble import Arm, Ensemble, run_ensemble, run_seed
 from mjtrack.experiments.reproduce import arm_summary, provenance
@@ -105,6 +105,8 @@ class Comparison:
                     arm.resolve(sc)
                 except InputError as error:
                     raise InputError(f"--arm {arm.name}", str(error)) from None
+                except ControllerError as error:
+                    raise ControllerError(f"--arm {arm.name}: {error}") from None
             self.scenarios[sc.name] = sc
         self.arms = list(arms)
         self.out = Path(out)

@@ -48,9 +48,12 @@ class Arm:
         return base.with_options(**dict(self.options))
 
     def resolve(self, base: Scenario) -> tuple[Scenario, type[controllers.Controller]]:
-        """The arm's scenario and controller class: what a run builds, so that a bad arm can
-        be refused before anything runs."""
-        return self.scenario(base), controllers.get(self.controller)
+        """The arm's scenario and controller class, the controller built once for its team:
+        what a run builds, so that a bad arm (an unknown controller, or one whose
+        construction fails: ControllerError) is refused before anything runs."""
+        sc, cls = self.scenario(base), controllers.get(self.controller)
+        controllers.build(cls, sc.n_robots, sc.n_targets, self.controller)
+        return sc, cls
 
 
 @dataclass(frozen=True)
