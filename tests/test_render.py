@@ -294,6 +294,8 @@ SPOILED_LOGS = [
     ("no format", _edit_header(lambda m: m.pop("format")), "older mjtrack"),
     ("extra header key", _edit_header(lambda m: m.update(colour="red")), "unknown ['colour']"),
     ("missing header key", _edit_header(lambda m: m.pop("mjcf")), "missing ['mjcf']"),
+    ("broken mjcf", _edit_header(lambda m: m.update(mjcf="<mujoco><bogus/></mujoco>")),
+     "mjcf does not compile"),
     ("bad team", _edit_header(lambda m: m["team"].update(gamma=[[2]])), "team.gamma"),
     ("missing arrays", _drop_arrays("motion"), "lacks ['motion', 'motion_time']"),
     ("too few states", _shorten("states"), "corrupt"),

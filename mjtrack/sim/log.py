@@ -7,6 +7,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from mjtrack.errors import InputError
@@ -220,6 +221,7 @@ class EpisodeLog:
         except (TypeError, ValueError) as error:
             raise InputError(str(folder / "meta.json"), f"holds a malformed header ({error})"
                              ) from None
+        _check_mjcf(header.mjcf, folder / "meta.json")
         log = cls(header=header, interrupted=bool(meta["interrupted"]), **arrays)
         _check_shapes(log, folder / "episode.npz")
         return log
@@ -257,6 +259,15 @@ def _read_arrays(path: Path) -> dict:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
         raise InputError(str(path), f"cannot be read as an episode log ({error})") from None
+
+
+def _check_mjcf(mjcf: str, path: Path) -> None:
+    """The logged model must compile: a replay runs it, not today's model files."""
+    try:
+        mujoco.MjModel.from_xml_string(mjcf)
+    except (ValueError, mujoco.FatalError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else "it is empty"
+        raise InputError(str(path), f"its mjcf does not compile ({reason})") from None
 
 
 def _check_shapes(log: EpisodeLog, path: Path) -> None:
