@@ -19,6 +19,7 @@ previous step suggests, for the simulator to write into the problem as ``x_start
 
 import numpy as np
 
+from mjtrack.model import sym2
 from mjtrack.model.problem import StepProblem
 
 from .base import Controller, Solution, hold_position, project_to_move_limit
@@ -35,7 +36,7 @@ class SCPController(Controller):
 
     name = "scp"
 
-    def __init__(self, n_robots: int, n_targets: int, *, max_iterations: int = 40,
+    def __init__(self, n_robots: int, n_targets: int, *, max_iterations: int = 100,
                  tolerance: float = 1e-9, tie_break: float = 1e-6, backend: str = "osqp"):
         super().__init__(n_robots, n_targets)
         if backend not in ("osqp", "cvxpy"):
@@ -94,6 +95,43 @@ class SCPController(Controller):
                            * delta3[:, None] * lin.grad_log_h)
         return grad
 
+    def _objective_curvature(self, problem: StepProblem, x: np.ndarray, lin, trust: float,
+                             duals: np.ndarray | None = None) -> np.ndarray:
+        """Each robot's 2×2 block of the Hessian of the Lagrangian that the QP's rows do not
+        carry (N×2×2), clipped to positive semidefinite:
+
+            Σ_j λ_j ∂²f_j/∂x_i² + λ_g ∂²g/∂x_i² + λ_i ∂²log h_i/∂x_i²,
+
+        λ the multipliers of the tracking, SOG and per-robot risk rows of the last QP
+        (``duals``), or before the first QP their values where the slacks are positive:
+        λ_j = w1·Δ_eff where f_j > ρ1_j, λ_g = 2(w2/Δ_eff)(g − ρ2)₊, λ_i = 2(w3/Δ_eff)·δ3_i
+        (the slacks' own squares give the Gauss-Newton parts). Blocks coupling two robots are
+        left out, so the QP's model is block-diagonal; f_j's cone at a robot on an estimate
+        gets the curvature of a step of the trust region's length (``trust``). With it, exact
+        QPs reach an interior optimum in a few steps instead of zig-zagging along the trust
+        region."""
+        params = problem.params
+        m = problem.n_targets
+        hess_f, hess_g, hess_log_h = problem._hessian_blocks(x, floor=trust)
+        if duals is None:
+            weight_f = np.where(lin.f > np.asarray(params.rho1),
+                                params.w1 * problem.delta_eff, 0.0)
+            weight_g = (2.0 * params.w2 / problem.delta_eff * max(0.0, lin.g - params.rho2)
+                        if hess_g is not None else 0.0)
+            weight_h = (2.0 * params.robot_risk_weight / problem.delta_eff
+                        * problem.robot_risk_slack(lin.log_h)
+                        if hess_log_h is not None else None)
+        else:
+            weight_f = duals[:m]
+            weight_g = duals[m] if hess_g is not None else 0.0
+            weight_h = duals[m + int(hess_g is not None):] if hess_log_h is not None else None
+        blocks = np.einsum("j,jnc->nc", weight_f, hess_f)
+        if hess_g is not None:
+            blocks = blocks + weight_g * hess_g
+        if weight_h is not None and len(weight_h):
+            blocks = blocks + weight_h[:, None] * hess_log_h
+        return sym2.matrix(sym2.psd_part(blocks))
+
     # --- one step ----------------------------------------------------------------------
 
     def _subproblem(self, problem: StepProblem, pairs: np.ndarray):
@@ -143,7 +181,7 @@ class SCPController(Controller):
         best = int(np.argmin(merits))
         return candidates[best].copy(), merits[best], lins[best]
 
-    def _qp_data(self, problem, x, lin, pairs, mu, trust, nu, reach,
+    def _qp_data(self, problem, x, lin, pairs, mu, trust, nu, reach, model_curvature=None,
                  normals_at=None) -> QPData:
         params = problem.params
         x0 = problem.robots
@@ -155,6 +193,8 @@ class SCPController(Controller):
         curvature = np.where(on, mu / safe, 0.0)
         hessian = (curvature[:, None, None] * (np.eye(2) - unit[:, :, None] * unit[:, None, :])
                    + 2.0 * self.tie_break * np.eye(2))
+        if model_curvature is not None:
+            hessian = hessian + model_curvature
 
         if len(pairs):
             base = x if normals_at is None else normals_at
@@ -251,6 +291,7 @@ class SCPController(Controller):
                 diagnostics={"error": "the merit is not finite at the start"})
         trust = reach
         mu = np.zeros(self.n_robots)
+        curvature = None
         solver_error = False
         failures = 0
         converged = False
@@ -268,7 +309,9 @@ class SCPController(Controller):
                 radius = np.sqrt(np.einsum("na,na->n", offset, offset))
                 unit = offset / np.maximum(radius, 1e-12)[:, None]
                 mu = np.maximum(0.0, -np.einsum("na,na->n", unit, grad))
-            data = self._qp_data(problem, x, lin, pairs, mu, trust, nu, reach)
+            if curvature is None:
+                curvature = self._objective_curvature(problem, x, lin, trust)
+            data = self._qp_data(problem, x, lin, pairs, mu, trust, nu, reach, curvature)
             solution = qp.solve(data)
             qp_solves += 1
             if not solution.ok:
@@ -282,14 +325,35 @@ class SCPController(Controller):
                 continue
             predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu, lin.f,
                                                  lin_g, offset)
+            if predicted < -self.tolerance * max(1.0, abs(merit)):
+                # Worse than dx = 0 in its own model: a loose solve whose polish found the
+                # wrong vertex. Solved again to the tight tolerance.
+                solution = qp.solve(data, tight=True)
+                qp_solves += 1
+                if not solution.ok:
+                    failures += 1
+                    if failures >= 3:
+                        solver_error = True
+                        break
+                    trust *= 0.25
+                    continue
+                predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu,
+                                                     lin.f, lin_g, offset)
             if predicted <= self.tolerance * max(1.0, abs(merit)):
-                converged = True
-                break
+                if solution.finished:
+                    converged = True
+                    break
+                # An unfinished QP proves nothing about x: it is retried on a smaller region.
+                trust *= 0.25
+                if trust < 1e-10:
+                    stalled = True
+                    break
+                continue
             trial = project_to_move_limit(problem, x + solution.dx.reshape(-1, 2))
             if (len(pairs) and problem.spacing_violation(trial)
                     > max(problem.spacing_violation(x), 1e-12)):
                 corrected = qp.solve(self._qp_data(problem, x, lin, pairs, mu, trust, nu, reach,
-                                                   normals_at=trial))
+                                                   curvature, normals_at=trial))
                 qp_solves += 1
                 if corrected.ok:
                     alternative = project_to_move_limit(problem,
@@ -303,6 +367,8 @@ class SCPController(Controller):
             step_length = float(np.max(np.abs(trial - x)))
             if ratio >= 0.1:
                 x, merit, lin = trial, trial_merit, trial_lin
+                curvature = self._objective_curvature(problem, x, lin, trust,
+                                                      solution.model_duals)
                 mu = solution.move_duals
                 if ratio > 0.75 and step_length >= 0.5 * trust:
                     trust = min(2.0 * trust, 2.0 * reach)

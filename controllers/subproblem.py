@@ -60,6 +60,8 @@ class QPSolution:
     ok: bool
     status: str
     solve_time_s: float
+    model_duals: np.ndarray | None = None  # M + r + h, ≥ 0: tracking, SOG, robot-risk rows
+    finished: bool = True  # solved to tolerance (not stopped at max_iter, not inaccurate)
 
 
 class Layout:
@@ -94,9 +96,10 @@ class OsqpSubproblem:
     of the step update q, l, u and the values of P and A in place (same sparsity) and
     warm-start from the previous iterate's solution. A failed set-up or update is rebuilt."""
 
-    SETTINGS = dict(verbose=False, polishing=True, polish_refine_iter=5, eps_abs=1e-6,
-                    eps_rel=1e-6, max_iter=4000, sigma=1e-4, adaptive_rho=True,
+    SETTINGS = dict(verbose=False, polishing=True, polish_refine_iter=5, eps_abs=1e-4,
+                    eps_rel=1e-4, max_iter=400, sigma=1e-4, adaptive_rho=True,
                     adaptive_rho_interval=25, warm_starting=True)
+    TIGHT = dict(eps_abs=1e-6, eps_rel=1e-6, max_iter=4000)
     """A fixed ρ-adaptation interval: OSQP's default, 0, times its own set-up, so that two solves
     of one QP could differ. Polishing makes each step the exact vertex the LP part has, which
     the SCP needs to converge in few iterations."""
@@ -107,11 +110,14 @@ class OsqpSubproblem:
     def __init__(self, layout: Layout):
         self.layout = layout
         self._build_patterns()
+        self._build_buffers()
         self.solver = None
+        self._scaled = True
         self.osqp_time_s = 0.0
 
     def reset(self) -> None:
         self.solver = None
+        self._scaled = True
 
     def _build_patterns(self) -> None:
         L = self.layout
@@ -149,35 +155,65 @@ class OsqpSubproblem:
         self._p_shape = (L.nz, L.nz)
         self._p_perm, self._p_pattern = _csc_permutation(p_rows, p_cols, self._p_shape)
 
+    def _build_buffers(self) -> None:
+        """The value arrays in assembly order, their constant entries (the slacks' −1s, the
+        bounds' 1s, the open sides of rows) filled once; each solve writes the rest."""
+        L = self.layout
+        self._a_order = np.ones(len(self._a_perm))
+        at = 0
+        self._a_track = self._a_order[at: at + L.m * (L.nx + 1)].reshape(L.m, L.nx + 1)
+        self._a_track[:, L.nx] = -1.0
+        at += L.m * (L.nx + 1)
+        self._a_risk = self._a_order[at: at + L.r * (L.nx + 1)]
+        if L.r:
+            self._a_risk[L.nx] = -1.0
+        at += L.r * (L.nx + 1)
+        self._a_robot_risk = self._a_order[at: at + 3 * L.h].reshape(L.h, 3)
+        self._a_robot_risk[:, 2] = -1.0
+        at += 3 * L.h
+        self._a_move = self._a_order[at: at + L.nx].reshape(L.n, 2)
+        at += L.nx
+        self._a_spacing = self._a_order[at: at + 5 * L.p].reshape(L.p, 5)
+        self._p_order = np.empty(len(self._p_perm))
+        self._p_order[3 * L.n:] = 0.0
+        self._q = np.zeros(L.nz)
+        self._lower = np.full(L.rows, -INFINITY)
+        self._upper = np.full(L.rows, INFINITY)
+        self._lower[L.row_bounds: L.row_bounds + L.nz] = 0.0
+
     def _values(self, data: QPData):
         L = self.layout
-        pieces = []
-        if L.m:
-            pieces.append(np.hstack([data.grad_f, -np.ones((L.m, 1))]).ravel())
+        self._a_track[:, : L.nx] = data.grad_f
         if L.r:
-            pieces.append(np.append(data.grad_g, -1.0))
+            self._a_risk[: L.nx] = data.grad_g
         if L.h:
-            pieces.append(np.hstack([data.grad_log_h, -np.ones((L.h, 1))]).ravel())
-        pieces.append(data.move_normal.ravel())
+            self._a_robot_risk[:, :2] = data.grad_log_h
+        self._a_move[:] = data.move_normal
         if L.p:
-            n = data.spacing_normal
-            pieces.append(np.hstack([n, -n, np.ones((L.p, 1))]).ravel())
-        pieces.append(np.ones(L.nz))
-        a_values = np.concatenate(pieces)[self._a_perm]
+            self._a_spacing[:, :2] = data.spacing_normal
+            self._a_spacing[:, 2:4] = -data.spacing_normal
+            # σ̃ = ν·σ: OSQP's relative tolerance scales with ‖q‖∞, which ν (≈ 1e3) would set
+            # far above the objective's gradients; a unit cost keeps it at their scale.
+            self._a_spacing[:, 4] = 1.0 / data.spacing_cost if self._scaled else 1.0
+        a_values = self._a_order[self._a_perm]
 
         h = data.hessian
-        p_values = np.stack([h[:, 0, 0], h[:, 0, 1], h[:, 1, 1]], axis=1).ravel()
+        p_block = self._p_order[: 3 * L.n].reshape(L.n, 3)
+        p_block[:, 0] = h[:, 0, 0]
+        p_block[:, 1] = h[:, 0, 1]
+        p_block[:, 2] = h[:, 1, 1]
         if L.r:
-            p_values = np.append(p_values, data.delta2_curvature)
-        p_values = np.append(p_values, np.full(L.h, data.delta3_curvature))[self._p_perm]
+            self._p_order[3 * L.n] = data.delta2_curvature
+        self._p_order[3 * L.n + L.r:] = data.delta3_curvature
+        p_values = self._p_order[self._p_perm]
 
-        q = np.zeros(L.nz)
+        q = self._q.copy()
         q[: L.nx] = data.q_dx
         q[L.i_delta1: L.i_delta1 + L.m] = data.delta1_cost
-        q[L.i_sigma] = data.spacing_cost
+        q[L.i_sigma] = 1.0 if self._scaled else data.spacing_cost
 
-        lower = np.full(L.rows, -INFINITY)
-        upper = np.full(L.rows, INFINITY)
+        lower = self._lower.copy()
+        upper = self._upper.copy()
         upper[: L.m] = data.rhs_f
         if L.r:
             upper[L.row_risk] = data.rhs_g
@@ -185,12 +221,26 @@ class OsqpSubproblem:
             upper[L.row_robot_risk: L.row_robot_risk + L.h] = np.minimum(data.rhs_log_h, INFINITY)
         upper[L.row_move: L.row_move + L.n] = data.move_rhs
         lower[L.row_spacing: L.row_spacing + L.p] = data.spacing_rhs
-        lower[L.row_bounds: L.row_bounds + L.nz] = 0.0
         lower[L.row_bounds: L.row_bounds + L.nx] = data.dx_lower
         upper[L.row_bounds: L.row_bounds + L.nx] = data.dx_upper
         return p_values, q, a_values, lower, upper
 
-    def solve(self, data: QPData) -> QPSolution:
+    def solve(self, data: QPData, *, tight: bool = False) -> QPSolution:
+        """One QP. ADMM runs to a loose tolerance and polishes (``tight``: to the tight one
+        from the start); where the polish fails it goes on to a tight one; where that stops
+        unfinished (the scaled σ̃ can slow ADMM when the costs span many decades) the step's
+        QPs are set up afresh with σ itself."""
+        result = self._solve(data, tight)
+        if (isinstance(result, QPSolution) or str(result.info.status) in ("solved", "interrupted")
+                or not self._scaled):
+            return self._answer(result)
+        self.osqp_time_s += result.info.run_time
+        self._scaled = False
+        self.solver = None
+        return self._answer(self._solve(data, tight))
+
+    def _solve(self, data: QPData, tight: bool):
+        """OSQP's result for ``data``, or a failed :class:`QPSolution`."""
         p_values, q, a_values, lower, upper = self._values(data)
         L = self.layout
         failed = QPSolution(dx=np.zeros(L.nx), move_duals=np.zeros(L.n), ok=False,
@@ -209,11 +259,32 @@ class OsqpSubproblem:
                     self.solver = solver
                 else:
                     self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
+                if tight:
+                    self.solver.update_settings(**self.TIGHT)
                 result = self.solver.solve(raise_error=False)
+                if tight:
+                    self.solver.update_settings(
+                        **{key: self.SETTINGS[key] for key in self.TIGHT})
+                elif (str(result.info.status) != "interrupted"
+                      and result.info.status_polish != 1):
+                    # A polish that fails leaves the loose ADMM iterate: finish it tightly.
+                    self.osqp_time_s += result.info.run_time
+                    self.solver.update_settings(**self.TIGHT)
+                    result = self.solver.solve(raise_error=False)
+                    self.solver.update_settings(
+                        **{key: self.SETTINGS[key] for key in self.TIGHT})
         except (ValueError, osqp.OSQPException) as error:
             self.solver = None
             return QPSolution(dx=failed.dx, move_duals=failed.move_duals, ok=False,
                               status=f"OSQP: {error}", solve_time_s=0.0)
+        return result
+
+    def _answer(self, result) -> QPSolution:
+        if isinstance(result, QPSolution):
+            return result
+        L = self.layout
+        failed = QPSolution(dx=np.zeros(L.nx), move_duals=np.zeros(L.n), ok=False,
+                            status="", solve_time_s=0.0)
         info = result.info
         status = str(info.status)
         if status == "interrupted":
@@ -231,7 +302,9 @@ class OsqpSubproblem:
                               status=status, solve_time_s=info.run_time)
         return QPSolution(dx=np.array(result.x[: L.nx]),
                           move_duals=np.maximum(0.0, result.y[L.row_move: L.row_move + L.n]),
-                          ok=True, status=status, solve_time_s=info.run_time)
+                          model_duals=np.maximum(0.0, result.y[: L.row_move]),
+                          finished=status == "solved", ok=True, status=status,
+                          solve_time_s=info.run_time)
 
 
 def _sane(values: np.ndarray, largest: float) -> bool:
@@ -306,7 +379,9 @@ class CvxpySubproblem:
     def reset(self) -> None:
         """Start a new SCP step (nothing to forget: each solve stands alone)."""
 
-    def solve(self, data: QPData) -> QPSolution:
+    def solve(self, data: QPData, *, tight: bool = False) -> QPSolution:
+        """The QP by the interior-point solver (always to its own tolerance: ``tight`` is
+        accepted for the OSQP path's signature)."""
         L = self.layout
         root = np.zeros((L.nx, L.nx))
         for i, block in enumerate(data.hessian):
@@ -335,7 +410,17 @@ class CvxpySubproblem:
             self.par[name].value = value
         self.problem.solve(solver=self.solver)
         ok = self.problem.status in ("optimal", "optimal_inaccurate")
-        duals = np.maximum(0.0, self.problem.constraints[1].dual_value) if ok else np.zeros(L.n)
+        constraints = self.problem.constraints
+        duals = np.maximum(0.0, constraints[1].dual_value) if ok else np.zeros(L.n)
+        model = np.zeros(L.m + L.r + L.h)
+        if ok:
+            model[: L.m] = constraints[0].dual_value
+            if L.r:
+                model[L.m] = constraints[4].dual_value[0]
+            if L.h:
+                model[L.m + L.r:] = constraints[-1].dual_value
         return QPSolution(dx=np.array(self.dx.value) if ok else np.zeros(L.nx),
-                          move_duals=duals, ok=ok, status=self.problem.status,
+                          move_duals=duals, model_duals=np.maximum(0.0, model), ok=ok,
+                          finished=self.problem.status == "optimal",
+                          status=self.problem.status,
                           solve_time_s=self.problem.solver_stats.solve_time or 0.0)

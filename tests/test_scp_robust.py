@@ -158,15 +158,23 @@ def test_extreme_but_valid_problems_get_an_honest_admissible_answer(case, capfd)
 
 
 def test_a_looser_move_limit_is_never_worse():
+    # The program is nonconvex: from x0 alone a looser limit may lead the SCP to another local
+    # optimum, so each looser problem starts from the tighter one's answer (x_start), which
+    # its merit descent may only improve on (up to the tie-break ε‖x − x0‖²); d_m = 1e300
+    # checks that the reach cap keeps the QP in range.
     objectives = {}
+    start = None
     for d_m in (0.33, 10.0, 1e300):
         data = paper_dict()
         data["params"]["d_m"] = d_m
         problem = StepProblem.from_dict(data)
+        if start is not None:
+            problem = problem.with_start(start)
         result = scp_for(problem).plan(problem)
         assert result.status == "optimal"
         objectives[d_m] = result.evaluation.objective
-    assert objectives[10.0] <= objectives[0.33] + 1e-9
+        start = result.x
+    assert objectives[10.0] <= objectives[0.33] + 1e-6
     assert objectives[1e300] <= objectives[10.0] + 1e-6 * max(1.0, objectives[10.0])
 
 

@@ -113,3 +113,23 @@ def team_sog_trace_inverse(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.nd
     coupling = np.einsum("jc,jic->ij", sym2.pairing(sym2.square(inverse)), gram)
     grad = -np.einsum("ij,ija->ia", coupling, immunity_gradient_from_offsets(d, sigma_inv))
     return g, grad
+
+
+def team_sog_hessian(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
+                     gram: np.ndarray) -> np.ndarray:
+    """The diagonal blocks ∂²g/∂x_i² (N×3 components), arguments as
+    :func:`team_sog_trace_inverse` (which must give a finite g).
+
+    With Q_j = O_j⁻¹, v_ij = Σ_j⁻¹ (x_i − ê_j) and ∂O_j/∂x_i = G_ji v_ijᵀ:
+
+        ∂²g/∂x_i² = Σ_j 2 Tr(Q_j G_ji Q_j² G_ji) v_ij v_ijᵀ − Tr(Q_j² G_ji) Σ_j⁻¹.
+    """
+    pi = immunity_from_offsets(d, log_peak, sigma_inv)
+    inverse = sym2.inverse(np.einsum("ij,jic->jc", pi, gram))
+    square = sym2.pairing(sym2.square(inverse))
+    coupling = np.einsum("jc,jic->ij", square, gram)
+    # Tr(Q G Q² G) = Tr(Q² · G Q G)
+    outer_weight = 2.0 * np.einsum("jic,jc->ij", sym2.congruence(gram, inverse[:, None]), square)
+    vv = sym2.outer(immunity_gradient_from_offsets(d, sigma_inv))
+    return (np.einsum("ij,ijc->ic", outer_weight, vv)
+            - np.einsum("ij,jc->ic", coupling, sigma_inv))

@@ -25,14 +25,20 @@ from mjtrack.model.gramian import (
     horizon_sum,
     observable,
     sog,
+    team_sog_hessian,
     team_sog_trace_inverse,
     transition_powers,
 )
 from mjtrack.model.margin import effective_margin, minimal_observable_count, sensing_margin
 from mjtrack.model.risk import risk_peak
-from mjtrack.model.robot_risk import log_robot_risk, robot_risk, robot_risk_slack
+from mjtrack.model.robot_risk import (
+    log_robot_risk,
+    log_robot_risk_hessian,
+    robot_risk,
+    robot_risk_slack,
+)
 from mjtrack.model.sensors import SensorCatalogue, robot_gram
-from mjtrack.model.tracking import team_tracking_error
+from mjtrack.model.tracking import team_tracking_error, team_tracking_hessian
 
 STEP_FORMAT = "mjtrack-step/1"
 RESULT_FORMAT = "mjtrack-step-result/1"
@@ -388,6 +394,24 @@ class StepProblem:
             log_h, grad_log_h = self.log_robot_risk(x, gradient=True)
         return Linearisation(f=f, grad_f=grad_f, g=g, grad_g=grad_g, log_h=log_h,
                              grad_log_h=grad_log_h)
+
+    def _hessian_blocks(self, x: np.ndarray, floor: float = 0.0):
+        """Each robot's own second derivatives at x, as 2×2 components: ∂²f_j/∂x_i² (M×N×3;
+        ``floor`` as in :func:`~mjtrack.model.tracking.team_tracking_hessian`),
+        ∂²g/∂x_i² (N×3; None without a finite SOG constraint) and ∂²log h_i/∂x_i² (N×3; None
+        while the per-robot bound is off). The blocks coupling two robots are not computed."""
+        d = self._offsets(x)
+        model = self._model
+        hess_f = team_tracking_hessian(d, model["gain"], model["lam"], model["outer"],
+                                       model["prior"], floor=floor)
+        hess_g = None
+        if self.has_risk_constraint:
+            hess_g = team_sog_hessian(d, model["log_peak"], model["sigma_inv"], model["gram"])
+        hess_log_h = None
+        if self.has_robot_risk_constraint:
+            hess_log_h = log_robot_risk_hessian(x, self.target_mean, self.risk_c,
+                                                self.risk_sigma, self.params.failure_scale)
+        return hess_f, hess_g, hess_log_h
 
     def move_excess(self, x: np.ndarray) -> np.ndarray:
         """‖x_i − x_i0‖ − d_m per robot (positive where the move limit is broken)."""

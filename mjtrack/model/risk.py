@@ -35,8 +35,10 @@ def immunity_from_offsets(d: np.ndarray, log_peak: np.ndarray,
 def immunity_gradient_from_offsets(d: np.ndarray, sigma_inv: np.ndarray) -> np.ndarray:
     """∇_{x_i} π_j = Σ_j⁻¹ d_ij (N×M×p)."""
     dx, dy = d[..., 0], d[..., 1]
-    return np.stack([sigma_inv[:, 0] * dx + sigma_inv[:, 1] * dy,
-                     sigma_inv[:, 1] * dx + sigma_inv[:, 2] * dy], axis=-1)
+    out = np.empty(d.shape)
+    out[..., 0] = sigma_inv[:, 0] * dx + sigma_inv[:, 1] * dy
+    out[..., 1] = sigma_inv[:, 1] * dx + sigma_inv[:, 2] * dy
+    return out
 
 
 def immunity(

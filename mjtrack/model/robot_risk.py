@@ -11,6 +11,7 @@ to 0 far from the targets), so log h_i and its gradient stay exact at any distan
 
 import numpy as np
 
+from mjtrack.model import sym2
 from mjtrack.model.risk import immunity, immunity_gradient
 
 
@@ -49,3 +50,23 @@ def robot_risk_slack(log_h: np.ndarray, rho3: float, bounded: np.ndarray) -> np.
     (no working sensor: nothing left to lose) and where log h_i = −∞ (s = 0)."""
     excess = np.where(bounded, log_h - np.log(rho3), -np.inf)
     return np.maximum(0.0, excess)
+
+
+def log_robot_risk_hessian(points: np.ndarray, centres: np.ndarray, c: np.ndarray,
+                           sigma: np.ndarray, scale: float) -> np.ndarray:
+    """∂²log h_i/∂x_i² (N×3 symmetric components, :mod:`~mjtrack.model.sym2`), the Hessian of
+    a log-sum-exp of −π_j: with w_ij as in :func:`log_robot_risk`, v_ij = Σ_j⁻¹ (x_i − e_j),
+
+        ∂²log h_i/∂x_i² = Σ_j w_ij (v_ij v_ijᵀ − Σ_j⁻¹) − ∇log h_i ∇log h_iᵀ
+
+    (0 with s = 0)."""
+    if scale == 0.0:
+        return np.zeros((points.shape[0], 3))
+    exponent = -immunity(points, centres, c, sigma)
+    shifted = np.exp(exponent - exponent.max(axis=1, keepdims=True))
+    weights = shifted / shifted.sum(axis=1)[:, None]
+    v = immunity_gradient(points, centres, sigma)
+    grad = -np.einsum("ij,ija->ia", weights, v)
+    vv = sym2.outer(v)
+    sigma_inv = sym2.inverse(sym2.components(sigma))
+    return np.einsum("ij,ijc->ic", weights, vv - sigma_inv[None]) - sym2.outer(grad)

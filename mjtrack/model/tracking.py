@@ -88,3 +88,35 @@ def tracking_error(
     return team_tracking_error(x[:, None, :] - target_mean[None, :, :], gamma * sensors.w,
                                sensors.lam, sensors.outer_components,
                                sym2.components(prior_information), gradient=gradient)
+
+
+def team_tracking_hessian(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray,
+                          outer: np.ndarray, prior: np.ndarray, *,
+                          floor: float = 0.0) -> np.ndarray:
+    """The diagonal blocks ∂²f_j/∂x_i² (M×N×3 components), arguments as
+    :func:`team_tracking_error`; with ``floor`` > 0 the tangential term below uses
+    max(r_ij, floor) (f_j is a cone in x_i at r_ij = 0, whose tangential curvature s/r has
+    no meaning for a step longer than r).
+
+    With A_ij = Σ_l λ_l W_ijl h_lᵀh_l, B_ij = Σ_l λ_l² W_ijl h_lᵀh_l, ∂f_j/∂x_i = s_ij·u_ij,
+    s_ij = Tr(P_j² A_ij), and ∂P_j/∂x_i = u_ij·P_j A_ij P_j:
+
+        ∂²f_j/∂x_i² = (s_ij / r_ij)(I − u_ij u_ijᵀ) + t_ij u_ij u_ijᵀ,
+        t_ij = 2 Tr(P_j A_ij P_j² A_ij) − Tr(P_j² B_ij),
+
+    0 where a robot sits on an estimate (r_ij = 0, where the gradient's subgradient is 0).
+    """
+    distances, units = distances_and_units(offsets)
+    cov, weights = posterior(distances, gain, lam, outer, prior)
+    a = (weights * lam) @ outer
+    b = (weights * lam * lam) @ outer
+    square = sym2.pairing(sym2.square(cov))
+    s = np.einsum("ijc,jc->ij", a, square)
+    # Tr(P A P² A) = Tr(P² · A P A)
+    t = np.einsum("ijc,jc->ij", 2.0 * sym2.congruence(a, cov[None]) - b, square)
+    on = distances > 0.0
+    radial = np.where(on, s / np.where(on, np.maximum(distances, floor), 1.0), 0.0)
+    uu = sym2.outer(units)
+    identity = np.array([1.0, 0.0, 1.0])
+    blocks = radial[..., None] * (identity - uu) + t[..., None] * uu
+    return blocks.transpose(1, 0, 2)
