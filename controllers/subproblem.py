@@ -154,6 +154,10 @@ class OsqpSubproblem:
         p_cols += list(range(L.i_delta3, L.i_delta3 + L.h))
         self._p_shape = (L.nz, L.nz)
         self._p_perm, self._p_pattern = _csc_permutation(p_rows, p_cols, self._p_shape)
+        self._p_matrix = sp.csc_matrix((np.zeros(len(self._p_perm)), *self._p_pattern),
+                                       shape=self._p_shape)
+        self._a_matrix = sp.csc_matrix((np.zeros(len(self._a_perm)), *self._a_pattern),
+                                       shape=self._a_shape)
 
     def _build_buffers(self) -> None:
         """The value arrays in assembly order, their constant entries (the slacks' −1s, the
@@ -253,9 +257,11 @@ class OsqpSubproblem:
             with held():
                 if self.solver is None:
                     solver = osqp.OSQP(algebra="builtin")
-                    p = sp.csc_matrix((p_values, *self._p_pattern), shape=self._p_shape)
-                    a = sp.csc_matrix((a_values, *self._a_pattern), shape=self._a_shape)
-                    solver.setup(P=p, q=q, A=a, l=lower, u=upper, **self.SETTINGS)
+                    # The matrices are built once; a set-up swaps in their values (OSQP copies).
+                    self._p_matrix.data = p_values
+                    self._a_matrix.data = a_values
+                    solver.setup(P=self._p_matrix, q=q, A=self._a_matrix, l=lower, u=upper,
+                                 **self.SETTINGS)
                     self.solver = solver
                 else:
                     self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
