@@ -60,15 +60,15 @@ def sog(
     target_mean: np.ndarray,
     risk_c: np.ndarray,
     risk_sigma: np.ndarray,
-    weighted_gram: np.ndarray,
+    gramian_blocks: np.ndarray,
 ) -> np.ndarray:
     """O_j(x) for every target (M×p×p).
 
-    ``weighted_gram`` is Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k per target and robot (M×N×p×p): it does not
+    ``gramian_blocks`` is Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k per target and robot (M×N×p×p): it does not
     depend on x, so a problem computes it once.
     """
     pi = immunity(x, target_mean, risk_c, risk_sigma)
-    return np.einsum("ij,jiab->jab", pi, weighted_gram)
+    return np.einsum("ij,jiab->jab", pi, gramian_blocks)
 
 
 def sog_trace_inverse(
@@ -76,7 +76,7 @@ def sog_trace_inverse(
     target_mean: np.ndarray,
     risk_c: np.ndarray,
     risk_sigma: np.ndarray,
-    weighted_gram: np.ndarray,
+    gramian_blocks: np.ndarray,
     *,
     gradient: bool = False,
 ):
@@ -84,7 +84,7 @@ def sog_trace_inverse(
     :func:`team_sog_trace_inverse`."""
     return team_sog_trace_inverse(
         offsets(x, target_mean), np.log(risk_peak(risk_c, risk_sigma)),
-        sym2.inverse(sym2.components(risk_sigma)), sym2.components(weighted_gram),
+        sym2.inverse(sym2.components(risk_sigma)), sym2.components(gramian_blocks),
         gradient=gradient)
 
 

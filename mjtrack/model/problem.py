@@ -291,8 +291,9 @@ class StepProblem:
         return self.team.transition_powers
 
     @cached_property
-    def weighted_gram(self) -> np.ndarray:
-        """G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×p×p), the SOG's x-independent blocks."""
+    def gramian_blocks(self) -> np.ndarray:
+        """G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×p×p): the unweighted Gramian blocks of the
+        SOG, which the immunities π_j(x_i) weight; they do not depend on x."""
         grams = robot_gram(self.gamma, self.sensors)
         per_target = np.broadcast_to(grams[:, None], (self.n_robots, self.n_targets, DIM, DIM))
         return horizon_sum(per_target, self.transition_powers).transpose(1, 0, 2, 3)
@@ -306,7 +307,7 @@ class StepProblem:
                 "prior": sym2.inverse(sym2.components(self.target_cov)),
                 "log_peak": np.log(risk_peak(self.risk_c, self.risk_sigma)),
                 "sigma_inv": sym2.inverse(sym2.components(self.risk_sigma)),
-                "gram": sym2.components(self.weighted_gram)}
+                "gram": sym2.components(self.gramian_blocks)}
 
     def _offsets(self, x: np.ndarray) -> np.ndarray:
         return x[:, None, :] - self.target_mean[None, :, :]
@@ -382,7 +383,7 @@ class StepProblem:
     def sog_trace(self, x: np.ndarray) -> float:
         """Tr(O_Π(x)) = Σ_j Tr(O_j(x)), the safety of a configuration in the paper's trade-off
         figure: large when robots whose sensors work stay far from the targets."""
-        gramians = sog(x, self.target_mean, self.risk_c, self.risk_sigma, self.weighted_gram)
+        gramians = sog(x, self.target_mean, self.risk_c, self.risk_sigma, self.gramian_blocks)
         return float(np.trace(gramians, axis1=1, axis2=2).sum())
 
     def linearise(self, x: np.ndarray) -> Linearisation:
