@@ -30,12 +30,6 @@ LARGEST_COORDINATE = 1e12
 at 1e16 m is below one ulp): such a problem gets x0 and ``solver_error``."""
 
 
-TIE_BREAK_ACCURACY = 0.2
-"""Where x already attains the program's optimum 0, the tie-break ε‖x − x0‖² (which only
-chooses among equally good x) is resolved to this fraction of its own value: resolving it
-exactly crawls along the constraints' boundary for dozens of SCP iterations."""
-
-
 class SCPController(Controller):
     """Sequential convex programming with OSQP updated in place (``backend="osqp"``) or the
     cvxpy reference formulation (``backend="cvxpy"``, slower, for checking)."""
@@ -86,17 +80,6 @@ class SCPController(Controller):
         offset = x - problem.robots
         return (objective + self.tie_break * float(np.einsum("na,na->", offset, offset))
                 + nu * problem.spacing_violation(x))
-
-    def _enough(self, problem: StepProblem, x: np.ndarray, merit: float, nu: float) -> float:
-        """The predicted merit decrease below which x is taken as converged: ``tolerance``
-        relative to the merit; where x already attains the program's optimum 0 (every slack
-        0, spacing met), only the tie-break is left, resolved to TIE_BREAK_ACCURACY of its own
-        value."""
-        offset = x - problem.robots
-        tie = self.tie_break * float(np.einsum("na,na->", offset, offset))
-        if merit - tie <= self.tolerance * max(1.0, abs(merit)):
-            return max(self.tolerance * max(1.0, abs(merit)), TIE_BREAK_ACCURACY * tie)
-        return self.tolerance * max(1.0, abs(merit))
 
     def _objective_gradient(self, problem: StepProblem, lin) -> np.ndarray:
         """∂/∂x of k1 + k2 where slacks are positive (N×p): the direction each robot wants."""
@@ -356,7 +339,7 @@ class SCPController(Controller):
                     continue
                 predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu,
                                                      lin.f, lin_g, offset)
-            if predicted <= self._enough(problem, x, merit, nu):
+            if predicted <= self.tolerance * max(1.0, abs(merit)):
                 if solution.finished:
                     converged = True
                     break
