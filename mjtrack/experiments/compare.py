@@ -14,7 +14,7 @@ from pathlib import Path
 from mjtrack import scenario as scenarios
 from mjtrack.errors import ControllerError, InputError
 from mjtrack.experiments import figures
-from mjtrack.experiments.ensemble import Arm, Ensemble, run_ensemble, run_seed
+from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported, run_seed
 from mjtrack.experiments.reproduce import arm_summary, provenance
 
 LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
@@ -122,19 +122,10 @@ class Comparison:
 
     def _ensemble(self, name: str) -> Ensemble:
         started = time.perf_counter()
-        bar = self._bar(name, self.seeds * len(self.arms))
-        try:
-            ensemble = run_ensemble(self.scenarios[name], self.arms, self.seeds,
-                                    workers=self.workers, dask=self.dask,
-                                    keep_logs=self.keep_logs,
-                                    progress=(lambda _: bar.update(1)) if bar else None)
-        finally:
-            if bar is not None:
-                bar.close()
+        ensemble = run_reported(name, self.scenarios[name], self.arms, self.seeds,
+                                progress=self.progress, say=self.say, workers=self.workers,
+                                dask=self.dask, keep_logs=self.keep_logs)
         self.timings[name] = time.perf_counter() - started
-        for failure in ensemble.failures:
-            self.say(f"{name}: run {failure.index} of {failure.arm} (seed {failure.seed}) "
-                     f"failed: {failure.error}")
         return ensemble
 
     def _video(self, name: str, ensemble: Ensemble) -> None:

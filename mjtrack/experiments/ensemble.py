@@ -260,3 +260,21 @@ def run_ensemble(scenario: Scenario, arms: Sequence[Arm], seeds: int, *,
         runs.sort(key=lambda run: run.index)
     result.failures.sort(key=lambda failure: (failure.arm, failure.index))
     return result
+
+
+def run_reported(label: str, scenario: Scenario, arms: Sequence[Arm], seeds: int, *,
+                 progress: Callable | None, say: Callable[[str], None], **options) -> Ensemble:
+    """:func:`run_ensemble` as the commands run it: ``progress(label, total)``, when given,
+    returns a bar (``update(1)``, ``close()``) that counts finished runs, and every failed
+    run is one line through ``say``. ``options`` go to :func:`run_ensemble`."""
+    bar = progress(label, seeds * len(arms)) if progress else None
+    try:
+        ensemble = run_ensemble(scenario, arms, seeds,
+                                progress=(lambda _: bar.update(1)) if bar else None, **options)
+    finally:
+        if bar is not None:
+            bar.close()
+    for failure in ensemble.failures:
+        say(f"{label}: run {failure.index} of {failure.arm} (seed {failure.seed}) failed: "
+            f"{failure.error}")
+    return ensemble

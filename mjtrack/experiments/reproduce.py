@@ -15,7 +15,7 @@ import mjtrack
 from mjtrack import scenario as scenarios
 from mjtrack.errors import InputError
 from mjtrack.experiments import figures
-from mjtrack.experiments.ensemble import Arm, Ensemble, run_ensemble
+from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported
 
 EXPERIMENTS = ("exp1", "exp2", "tradeoff")
 SCENARIOS = {"exp1": "paper-exp1", "exp2": "paper-exp2", "tradeoff": "paper-exp1"}
@@ -113,20 +113,10 @@ class Reproduction:
     def _ensemble(self, experiment: str, arms, keep_logs: int = 0) -> Ensemble:
         seeds = DEFAULT_SEEDS[experiment] if self.seeds is None else self.seeds
         started = time.perf_counter()
-        callback = self.progress(experiment, seeds * len(arms)) if self.progress else None
-        try:
-            ensemble = run_ensemble(self._scenario(experiment), arms, seeds,
-                                    workers=self.workers, dask=self.dask,
-                                    keep_logs=keep_logs,
-                                    progress=(lambda _: callback.update(1)) if callback
-                                    else None)
-        finally:
-            if callback is not None:
-                callback.close()
+        ensemble = run_reported(experiment, self._scenario(experiment), arms, seeds,
+                                progress=self.progress, say=self.say, workers=self.workers,
+                                dask=self.dask, keep_logs=keep_logs)
         self.timings[experiment] = time.perf_counter() - started
-        for failure in ensemble.failures:
-            self.say(f"{experiment}: run {failure.index} of {failure.arm} (seed "
-                     f"{failure.seed}) failed: {failure.error}")
         return ensemble
 
     def exp1(self) -> dict:
