@@ -468,9 +468,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, help="runs per arm (default 10 for exp1 and exp2, "
                                              "3 per Δ for tradeoff)")
     p.add_argument("--out", default="renders/reproduce", help="default renders/reproduce")
-    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
-    p.add_argument("--dask", metavar="tcp://HOST:PORT",
-                   help="run on this Dask scheduler instead (pip install 'mjtrack[dask]')")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int,
+                       help="local worker processes (default: all cores)")
+    where.add_argument("--dask", metavar="tcp://HOST:PORT",
+                       help="run on this Dask scheduler instead (pip install 'mjtrack[dask]')")
     p.add_argument("--steps", type=int, help="shorten every run to this many steps")
     p.add_argument("--deltas", type=float, nargs="+", metavar="Δ",
                    help="the trade-off's fixed Δ values (default 0.05 … 3)")
@@ -546,12 +548,18 @@ def main(argv=None) -> int:
             _stdout = saved
 
 
+# Options checked by the library under their parameter names, reported as the flags typed.
+FLAGS = {"robot_risk": "--robot-risk", "rho3": "--rho3", "fps": "--fps", "speed": "--speed",
+         "size": "--size", "trail": "--trail", "seeds": "--seeds", "workers": "--workers"}
+
+
 def _run(args) -> int:
     try:
         return args.func(args)
     except InputError as error:
         _debug_traceback()
-        _fail(str(error))
+        _fail(str(InputError(FLAGS[error.field], error.problem) if error.field in FLAGS
+                  else error))
         return EXIT_BAD_INPUT
     except RenderBackendError as error:
         _debug_traceback()

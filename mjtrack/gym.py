@@ -16,7 +16,9 @@ Registered on import as ``mjtrack/Tracking-v0``::
 - Reward: −Σ_j Tr P_j(x), the tracking error the team gets by measuring from the x it moved
   to (MODEL.md §4, f_j), minus ``failure_penalty`` for every sensor lost in the step.
 - Termination: every sensor of the team is lost (nothing left to track with). Truncation: the
-  scenario's ``steps`` are done.
+  scenario's ``steps`` are done; the last observation pairs the robots, Γ and Δ after the
+  final step with the filter's last estimate (no measurement follows the final step). A
+  filter that diverges raises :class:`mjtrack.errors.DivergenceError`.
 - ``info`` holds ``failures``, the (robot, sensor, target) lost in the last step. The
   per-step program of the paper's controller for the current observation is
   ``env.unwrapped.problem`` (a :class:`StepProblem`), so a policy can call any mjtrack
@@ -80,6 +82,9 @@ class TrackingEnv(gymnasium.Env):
         x = problem.robots + problem.params.d_m * displacement
         tracking = float(problem.evaluate(x).trace_P.sum())
         transition = self.loop.step(x)
+        if transition.divergence is not None:
+            self._observation = None
+            raise transition.divergence
         after = transition.after
         reward = -tracking - self.failure_penalty * len(transition.failures)
         if transition.next is not None:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from mjtrack.controllers import Controller, Solution, StepResult
-from mjtrack.controllers.base import STATUSES
+from mjtrack.controllers.base import MOVE_TOLERANCE, STATUSES
 from mjtrack.generate import random_problem
 from mjtrack.model.problem import StepProblem
 
@@ -84,7 +84,8 @@ def check_controller(
     twice by one instance ``cls(N, M, **options)`` (``reset()`` before each), once by a fresh
     instance, once by an instance shared across problems. Every answer must be
 
-    - admissible: x of shape N×2, finite, ‖x_i − x_i0‖ ≤ d_m + ``tolerance``;
+    - admissible: x of shape N×2, finite, ‖x_i − x_i0‖ ≤ d_m up to ``tolerance`` or the
+      tolerance Controller.plan itself accepts, whichever is larger;
     - the same: all four x equal within ``atol`` (0: bit for bit);
     - honest: a status of ``STATUSES``, never ``controller_error``; ``infeasible_start`` if and
       only if spacing (d_n − ``tolerance``) fails at both x0 and x; ``unobservable`` if and only
@@ -148,7 +149,13 @@ class _Checker:
             answers.append(result.x)
         # plan() turns arrays and NaN in diagnostics into JSON for the answer; the plug-in's
         # own diagnostics must be JSON data already
-        raw = first.solve(copy.deepcopy(before))
+        first.reset()
+        try:
+            raw = first.solve(copy.deepcopy(before))
+        except Exception as error:
+            raise ControllerCheckError(
+                f"{label}: solve() raised {_describe(error)} on a problem plan() answered; a "
+                f"controller must answer every valid problem") from error
         if isinstance(raw, Solution):
             self.serialisable(label, {"diagnostics": raw.diagnostics}, "solve()'s diagnostics")
         for (how, _), x in zip(runs[1:], answers[1:], strict=True):
@@ -230,7 +237,7 @@ class _Checker:
                 f"{where}: {who} returned an x that is not finite: {x.tolist()}; fall back "
                 f"to x0 (problem.robots) with a non-optimal status when the solver fails")
         excess = before.move_excess(x)
-        if excess.max() > self.tolerance:
+        if excess.max() > max(self.tolerance, MOVE_TOLERANCE * max(1.0, before.params.d_m)):
             i = int(np.argmax(excess))
             raise ControllerCheckError(
                 f"{where}: {who} returned an x outside the move limit: robot {i} moves "

@@ -205,6 +205,7 @@ def jsonable(value, depth: int = 0):
     raise TypeError(f"a value of type {type(value).__name__}")
 
 
-def dumps(value) -> str:
-    """One line of strict JSON (no NaN, no Infinity) for ``value`` (see :func:`jsonable`)."""
-    return json.dumps(jsonable(value), allow_nan=False)
+def dumps(value, indent: int | None = None) -> str:
+    """Strict JSON (no NaN, no Infinity) for ``value`` (see :func:`jsonable`): one line, or
+    indented by ``indent``."""
+    return json.dumps(jsonable(value), allow_nan=False, indent=indent)

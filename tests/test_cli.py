@@ -67,3 +67,15 @@ def test_solve_step_answer_has_exactly_the_format_fields(capsys):
                            "objective", "trace_P", "trace_Oinv", "sensing_margin",
                            "max_violation", "delta3", "robot_risk", "solve_time_s",
                            "iterations", "diagnostics"}
+
+
+@pytest.mark.parametrize(("argv", "start"), [
+    (["run", "paper-exp1", "--robot-risk", "0", "--steps", "2"], "--robot-risk: "),
+    (["reproduce", "exp1", "--rho3", "-1", "--steps", "2"], "--rho3: "),
+    (["reproduce", "exp1", "--workers", "2", "--dask", "tcp://a:1"], "mjtrack reproduce: "
+                                                                     "argument --dask"),
+])
+def test_a_bad_option_is_named_as_typed(argv, start, capsys, tmp_path):
+    assert main([*argv, "--quiet"] if argv[0] == "run" else argv) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"mjtrack: error: {start}"), line

@@ -77,3 +77,19 @@ def test_the_readme_policy_example_runs(capsys):
     exec(compile(code.replace('scenario="paper-exp1"', "scenario=short(steps=5)"), "README",
                  "exec"), {"short": short})
     assert capsys.readouterr().out.startswith("return -")
+
+
+def test_a_diverging_filter_raises_rather_than_returning_a_stale_observation():
+    from dataclasses import replace
+
+    from mjtrack.errors import DivergenceError
+
+    sc = short(steps=150)
+    exploding = replace(sc, targets=tuple(replace(t, transition=1e3 * np.eye(2))
+                                          for t in sc.targets))
+    env = mjtrack.gym.TrackingEnv(exploding)
+    env.reset(seed=0)
+    with pytest.raises(DivergenceError):
+        for _ in range(150):
+            env.step(np.zeros((2, 2)))
+    assert env.problem is None

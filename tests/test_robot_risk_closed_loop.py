@@ -36,4 +36,4 @@ def test_run_cli_robot_risk_reaches_the_step_problem(tmp_path, capsys):
     assert step["params"]["rho3"] == 0.002 and step["params"]["failure_scale"] == 1.0
     assert main(["run", "paper-exp1", "--steps", "3", "--out", str(tmp_path / "bad"),
                  "--quiet", "--robot-risk", "0"]) == 2
-    assert "robot_risk" in capsys.readouterr().err
+    assert "mjtrack: error: --robot-risk: must be positive" in capsys.readouterr().err

@@ -4,7 +4,6 @@ one table and one figure of ensemble bands per scenario, and optionally the side
 video of run 0 of the first two arms."""
 
 import argparse
-import json
 import re
 import shlex
 import time
@@ -12,6 +11,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from mjtrack import scenario as scenarios
+from mjtrack import textio
 from mjtrack.errors import ControllerError, InputError
 from mjtrack.experiments import figures
 from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported, run_seed
@@ -169,7 +169,7 @@ class Comparison:
             "wall_s": time.perf_counter() - started, "timings_s": self.timings,
             **provenance(),
         }
-        (self.out / "compare.json").write_text(json.dumps(result, indent=1) + "\n")
+        (self.out / "compare.json").write_text(textio.dumps(result, indent=1) + "\n")
         return result
 
 

@@ -1,7 +1,7 @@
 """``mjtrack reproduce``: the paper's two experiments and its trade-off study as ensembles,
 their figures, the exp1 side-by-side video, and ``summary.json``."""
 
-import json
+
 import os
 import platform
 import time
@@ -13,6 +13,7 @@ import numpy as np
 
 import mjtrack
 from mjtrack import scenario as scenarios
+from mjtrack import textio
 from mjtrack.errors import InputError
 from mjtrack.experiments import figures
 from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported
@@ -187,5 +188,5 @@ class Reproduction:
             "timings_s": self.timings,
             **provenance(),
         }
-        (self.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        (self.out / "summary.json").write_text(textio.dumps(summary, indent=1) + "\n")
         return summary

@@ -2,7 +2,7 @@
 frozen record per control step, saved as ``meta.json`` + ``episode.npz`` and loadable back into
 the same typed object."""
 
-import json
+
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,6 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from mjtrack import textio
 from mjtrack.errors import InputError
 from mjtrack.model.problem import StepProblem, TeamModel, read_json
 from mjtrack.sim.metrics import episode_summary
@@ -195,8 +196,8 @@ class EpisodeLog:
                 "seed": h.seed, "risk_aware": h.risk_aware, "team": h.team_document,
                 "config": h.config, "mjcf": h.mjcf, "control_period": h.control_period,
                 "timestep": h.timestep, "interrupted": self.interrupted}
-        (folder / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
-        (folder / "summary.json").write_text(json.dumps(self.summary(), indent=1) + "\n")
+        (folder / "meta.json").write_text(textio.dumps(meta, indent=1) + "\n")
+        (folder / "summary.json").write_text(textio.dumps(self.summary(), indent=1) + "\n")
         return folder
 
     @classmethod
