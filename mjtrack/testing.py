@@ -14,7 +14,7 @@ import copy
 import json
 from collections import Counter
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -140,11 +140,18 @@ class _Checker:
             self.shared[size] = self.build(label, problem)
         runs = [("", first), (" planned again by the same instance", first),
                 (" planned by a fresh instance", self.build(label, problem)),
-                (" planned after other problems by one instance", self.shared[size])]
+                (" planned, without reset(), after another problem", self.shared[size])]
         answers = []
         for how, controller in runs:
             where = label + how
-            result = self.plan(where, controller, problem, before)
+            shared = controller is self.shared[size]
+            if shared:
+                # it first answers the same team elsewhere and is not reset before the checked
+                # problem: what it remembers must not change the answer
+                elsewhere = replace(problem, robots=problem.robots + 0.5 * problem.params.d_m)
+                self.plan(where + " (elsewhere first)", controller, elsewhere,
+                          copy.deepcopy(elsewhere))
+            result = self.plan(where, controller, problem, before, reset=not shared)
             self.check_answer(where, before, result, hold)
             answers.append(result.x)
         # plan() turns arrays and NaN in diagnostics into JSON for the answer; the plug-in's
@@ -167,8 +174,9 @@ class _Checker:
                     f"randomness from the problem, and make reset() forget what is carried "
                     f"between plan() calls")
 
-    def plan(self, where, controller, problem, before) -> StepResult:
-        controller.reset()
+    def plan(self, where, controller, problem, before, reset: bool = True) -> StepResult:
+        if reset:
+            controller.reset()
         try:
             result = controller.plan(problem)
         except Exception as error:

@@ -105,6 +105,20 @@ class Jitters(Holds):
         return Solution(x=problem.robots + step)
 
 
+class Remembers(Holds):
+    """Starts from where it was last asked to plan (forgotten on reset): an answer that
+    depends on the problems before it."""
+
+    def reset(self):
+        self.last = None
+
+    def solve(self, problem):
+        last = getattr(self, "last", None)
+        self.last = np.array(problem.robots)
+        nudge = 0.0 if last is None else 1e-3 * np.tanh(last - problem.robots)
+        return Solution(x=problem.robots + nudge)
+
+
 class Raises(Holds):
     def solve(self, problem):
         raise RuntimeError("the solver exploded")
@@ -196,6 +210,8 @@ FAULTS = [
     (BeyondMoveLimit, r"problem 0 .*returned an x outside the move limit: robot 0 moves 0\.66 "
                       r"> d_m = 0\.33"),
     (Jitters, r"problem 0 .* planned again by the same instance: not the same answer"),
+    (Remembers, r"problem 0 .* planned, without reset\(\), after another problem: not the same "
+                r"answer"),
     (Raises, r"problem 0 .*: (plan|solve)\(\) raised RuntimeError: the solver exploded"),
     (FailsToBuild, r"problem 0 .*: FailsToBuild\(1, 1\) raised ValueError: needs a licence"),
     (ArrayDiagnostics, r"problem 0 .*is not JSON \(Object of type ndarray is not JSON "
