@@ -315,6 +315,7 @@ def _check_ensemble_options(args) -> None:
 def cmd_reproduce(args) -> int:
     import time
 
+    from mjtrack.experiments.ensemble import format_stat
     from mjtrack.experiments.reproduce import Reproduction
     from mjtrack.render.video import check_options
 
@@ -339,9 +340,10 @@ def cmd_reproduce(args) -> int:
     for experiment in ("exp1", "exp2"):
         for arm, figures in summary.get(experiment, {}).items():
             say(f"{experiment} {arm:10s}: {figures['seeds']} runs, failures "
-                f"{_stat(figures['failures'])}, final Δ {_stat(figures['final_delta'])}, "
-                f"mean Tr(P) {_stat(figures['mean_trace_P'])}, distance "
-                f"{_stat(figures['mean_distance'])}, unobservable in "
+                f"{format_stat(figures['failures'])}, final Δ "
+                f"{format_stat(figures['final_delta'])}, mean Tr(P) "
+                f"{format_stat(figures['mean_trace_P'])}, distance "
+                f"{format_stat(figures['mean_distance'])}, unobservable in "
                 f"{figures['unobservable_runs']}, losing a robot in "
                 f"{figures['runs_losing_a_robot']}")
     if "tradeoff" in summary:
@@ -353,12 +355,6 @@ def cmd_reproduce(args) -> int:
     say(f"figures, video and summary.json in {args.out}/ "
         f"({time.perf_counter() - started:.0f} s)")
     return 0
-
-
-def _stat(stat: dict) -> str:
-    if stat["mean"] is None:
-        return "n/a"
-    return f"{stat['mean']:.3g} ± {stat['std']:.2g}"
 
 
 class _Parser(argparse.ArgumentParser):

@@ -14,7 +14,7 @@ from mjtrack import scenario as scenarios
 from mjtrack import textio
 from mjtrack.errors import ControllerError, InputError
 from mjtrack.experiments import figures
-from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported, run_seed
+from mjtrack.experiments.ensemble import Arm, Ensemble, format_stat, run_reported, run_seed
 from mjtrack.experiments.reproduce import arm_summary, provenance
 
 LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
@@ -173,15 +173,6 @@ class Comparison:
         return result
 
 
-def _stat(stat: dict) -> str:
-    """``mean ± std``; a std below rounding (the same figure in every run, summed in a
-    different order) prints as 0."""
-    if stat["mean"] is None:
-        return "n/a"
-    std = stat["std"] if stat["std"] > 1e-12 * max(1.0, abs(stat["mean"])) else 0.0
-    return f"{stat['mean']:.3g} ± {std:.2g}"
-
-
 def table(name: str, arms: dict[str, dict]) -> str:
     """The printed comparison of one scenario: a row per arm, mean ± std over its runs
     where a figure is per run, counts of runs out of the runs that finished."""
@@ -189,10 +180,10 @@ def table(name: str, arms: dict[str, dict]) -> str:
     for label, arm in arms.items():
         runs = arm["seeds"]
         solve = arm["median_solve_ms"]
-        rows.append((label, _stat(arm["failures"]), _stat(arm["final_delta"]),
-                     _stat(arm["mean_trace_P"]), f"{arm['unobservable_runs']}/{runs}",
+        rows.append((label, format_stat(arm["failures"]), format_stat(arm["final_delta"]),
+                     format_stat(arm["mean_trace_P"]), f"{arm['unobservable_runs']}/{runs}",
                      f"{arm['runs_losing_a_robot']}/{runs}",
-                     _stat(arm["closest_robot_distance"]),
+                     format_stat(arm["closest_robot_distance"]),
                      "n/a" if solve is None else f"{solve:.3g}"))
     header = ("arm", *COLUMNS)
     widths = [max(len(row[k]) for row in (header, *rows)) for k in range(len(header))]

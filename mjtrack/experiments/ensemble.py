@@ -112,6 +112,15 @@ def stat(values) -> dict:
     return {"mean": float(values.mean()), "std": float(values.std())}
 
 
+def format_stat(stat: dict) -> str:
+    """A STAT as ``mean ± std`` ('n/a' where no run qualifies); a std below rounding (the
+    same figure in every run, summed in a different order) prints as 0."""
+    if stat["mean"] is None:
+        return "n/a"
+    std = stat["std"] if stat["std"] > 1e-12 * max(1.0, abs(stat["mean"])) else 0.0
+    return f"{stat['mean']:.3g} ± {std:.2g}"
+
+
 @dataclass
 class Ensemble:
     """The runs of every arm, by run index, and the runs that failed."""
