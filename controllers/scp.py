@@ -314,6 +314,17 @@ class SCPController(Controller):
             data = self._qp_data(problem, x, lin, pairs, mu, trust, nu, reach, curvature)
             solution = qp.solve(data)
             qp_solves += 1
+            if solution.ok:
+                predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu,
+                                                     lin.f, lin_g, offset)
+                if predicted < -self.tolerance * max(1.0, abs(merit)):
+                    # Worse than dx = 0 in its own model: a loose solve whose polish found the
+                    # wrong vertex. Solved again to the tight tolerance.
+                    solution = qp.solve(data, tight=True)
+                    qp_solves += 1
+                    if solution.ok:
+                        predicted = self._predicted_decrease(problem, data, pairs, solution.dx,
+                                                             nu, lin.f, lin_g, offset)
             if not solution.ok:
                 # The QP is feasible by construction (elastic spacing), so a failure is OSQP's
                 # (a false infeasibility alarm, say): rebuilt, on a smaller trust region.
@@ -323,22 +334,6 @@ class SCPController(Controller):
                     break
                 trust *= 0.25
                 continue
-            predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu, lin.f,
-                                                 lin_g, offset)
-            if predicted < -self.tolerance * max(1.0, abs(merit)):
-                # Worse than dx = 0 in its own model: a loose solve whose polish found the
-                # wrong vertex. Solved again to the tight tolerance.
-                solution = qp.solve(data, tight=True)
-                qp_solves += 1
-                if not solution.ok:
-                    failures += 1
-                    if failures >= 3:
-                        solver_error = True
-                        break
-                    trust *= 0.25
-                    continue
-                predicted = self._predicted_decrease(problem, data, pairs, solution.dx, nu,
-                                                     lin.f, lin_g, offset)
             if predicted <= self.tolerance * max(1.0, abs(merit)):
                 if solution.finished:
                     converged = True
