@@ -28,16 +28,22 @@ def log_robot_risk(points: np.ndarray, centres: np.ndarray, c: np.ndarray, sigma
     if scale == 0.0:
         log_h = np.full(n, -np.inf)
         return (log_h, np.zeros_like(points, dtype=float)) if gradient else log_h
+    log_sum, weights = _log_sum_and_weights(points, centres, c, sigma)
+    log_h = np.log(scale) + log_sum
+    if not gradient:
+        return log_h
+    grad = -np.einsum("ij,ija->ia", weights, immunity_gradient(points, centres, sigma))
+    return log_h, grad
+
+
+def _log_sum_and_weights(points, centres, c, sigma):
+    """logsumexp_j(−π_j(x_i)) (N) and the softmax weights w_ij ∝ φ_j(x_i) (N×M), computed
+    from the immunities with the largest exponent taken out, so nothing underflows."""
     exponent = -immunity(points, centres, c, sigma)
     top = exponent.max(axis=1, keepdims=True)
     shifted = np.exp(exponent - top)
     total = shifted.sum(axis=1)
-    log_h = np.log(scale) + top[:, 0] + np.log(total)
-    if not gradient:
-        return log_h
-    weights = shifted / total[:, None]
-    grad = -np.einsum("ij,ija->ia", weights, immunity_gradient(points, centres, sigma))
-    return log_h, grad
+    return top[:, 0] + np.log(total), shifted / total[:, None]
 
 
 def robot_risk(log_h: np.ndarray) -> np.ndarray:
@@ -62,9 +68,7 @@ def log_robot_risk_hessian(points: np.ndarray, centres: np.ndarray, c: np.ndarra
     (0 with s = 0)."""
     if scale == 0.0:
         return np.zeros((points.shape[0], 3))
-    exponent = -immunity(points, centres, c, sigma)
-    shifted = np.exp(exponent - exponent.max(axis=1, keepdims=True))
-    weights = shifted / shifted.sum(axis=1)[:, None]
+    _, weights = _log_sum_and_weights(points, centres, c, sigma)
     v = immunity_gradient(points, centres, sigma)
     grad = -np.einsum("ij,ija->ia", weights, v)
     vv = sym2.outer(v)
