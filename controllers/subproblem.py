@@ -14,15 +14,15 @@ spacing cannot be met, it minimises the worst violation.
 
 Two solvers of the same QP: :class:`OsqpSubproblem` assembles OSQP's matrices once with fixed
 sparsity and updates their values in place each iteration (cvxpy's ``solve()`` costs about
-2 ms a call, OSQP itself 0.1 ms); :class:`CvxpySubproblem` states it once in cvxpy with
+2 ms a call, OSQP itself 0.01 ms); :class:`CvxpySubproblem` states it once in cvxpy with
 Parameters (DPP) and is the reference the tests hold the fast path against.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
-import osqp
 import scipy.sparse as sp
+from osqp import ext_builtin
 
 from mjtrack.signals import held
 
@@ -90,11 +90,13 @@ class Layout:
 
 
 class OsqpSubproblem:
-    """The QP on one ``osqp.OSQP`` object. :meth:`reset` starts a new SCP step: the next
-    solve sets OSQP up afresh (its scaling, ρ and warm start come from this step's data
-    alone, so that an answer never depends on the problems solved before it); the later solves
-    of the step update q, l, u and the values of P and A in place (same sparsity) and
-    warm-start from the previous iterate's solution. A failed set-up or update is rebuilt."""
+    """The QP on one OSQP solver, driven through OSQP's C extension directly (the Python
+    wrapper's per-call checks and conversions cost 0.25 ms a set-up and solve, the solver
+    itself 0.02). :meth:`reset` starts a new SCP step: the next solve sets OSQP up afresh (its
+    scaling, ρ and warm start come from this step's data alone, so that an answer never
+    depends on the problems solved before it); the later solves of the step update q, l, u
+    and the values of P and A in place (same sparsity) and warm-start from the previous
+    iterate's solution. A failed set-up or update is rebuilt."""
 
     SETTINGS = dict(verbose=False, polishing=True, polish_refine_iter=5, eps_abs=1e-4,
                     eps_rel=1e-4, max_iter=400, sigma=1e-4, adaptive_rho=True,
@@ -111,6 +113,8 @@ class OsqpSubproblem:
         self.layout = layout
         self._build_patterns()
         self._build_buffers()
+        self._loose = _settings(self.SETTINGS)
+        self._tight = _settings({**self.SETTINGS, **self.TIGHT})
         self.solver = None
         self._scaled = True
         self.osqp_time_s = 0.0
@@ -235,10 +239,10 @@ class OsqpSubproblem:
         unfinished (the scaled σ̃ can slow ADMM when the costs span many decades) the step's
         QPs are set up afresh with σ itself."""
         result = self._solve(data, tight)
-        if (isinstance(result, QPSolution) or str(result.info.status) in ("solved", "interrupted")
+        if (isinstance(result, QPSolution) or result.status in ("solved", "interrupted")
                 or not self._scaled):
             return self._answer(result)
-        self.osqp_time_s += result.info.run_time
+        self.osqp_time_s += result.run_time
         self._scaled = False
         self.solver = None
         return self._answer(self._solve(data, tight))
@@ -256,34 +260,36 @@ class OsqpSubproblem:
         try:
             with held():
                 if self.solver is None:
-                    solver = osqp.OSQP(algebra="builtin")
                     # The matrices are built once; a set-up swaps in their values (OSQP copies).
                     self._p_matrix.data = p_values
                     self._a_matrix.data = a_values
-                    solver.setup(P=self._p_matrix, q=q, A=self._a_matrix, l=lower, u=upper,
-                                 **self.SETTINGS)
-                    self.solver = solver
+                    self.solver = ext_builtin.OSQPSolver(
+                        ext_builtin.CSC(self._p_matrix), q, ext_builtin.CSC(self._a_matrix),
+                        lower, upper, L.rows, L.nz, self._loose)
                 else:
-                    self.solver.update(q=q, l=lower, u=upper, Px=p_values, Ax=a_values)
+                    self.solver.update_data_vec(q=q, l=lower, u=upper)
+                    self.solver.update_data_mat(P_x=p_values, P_i=None, A_x=a_values, A_i=None)
+                result = self._run(self._tight if tight else self._loose)
                 if tight:
-                    self.solver.update_settings(**self.TIGHT)
-                result = self.solver.solve(raise_error=False)
-                if tight:
-                    self.solver.update_settings(
-                        **{key: self.SETTINGS[key] for key in self.TIGHT})
-                elif (str(result.info.status) != "interrupted"
-                      and result.info.status_polish != 1):
+                    self.solver.update_settings(self._loose)
+                elif result.status != "interrupted" and result.status_polish != 1:
                     # A polish that fails leaves the loose ADMM iterate: finish it tightly.
-                    self.osqp_time_s += result.info.run_time
-                    self.solver.update_settings(**self.TIGHT)
-                    result = self.solver.solve(raise_error=False)
-                    self.solver.update_settings(
-                        **{key: self.SETTINGS[key] for key in self.TIGHT})
-        except (ValueError, osqp.OSQPException) as error:
+                    self.osqp_time_s += result.run_time
+                    result = self._run(self._tight)
+                    self.solver.update_settings(self._loose)
+        except ValueError as error:
             self.solver = None
             return QPSolution(dx=failed.dx, move_duals=failed.move_duals, ok=False,
                               status=f"OSQP: {error}", solve_time_s=0.0)
         return result
+
+    def _run(self, settings) -> "_Result":
+        """One OSQP solve under ``settings`` (updated first where they are not the current)."""
+        if settings is not self._loose:
+            self.solver.update_settings(settings)
+        self.solver.solve()
+        info, solution = self.solver.info, self.solver.solution
+        return _Result(info.status, info.status_polish, info.run_time, solution.x, solution.y)
 
     def _answer(self, result) -> QPSolution:
         if isinstance(result, QPSolution):
@@ -291,13 +297,12 @@ class OsqpSubproblem:
         L = self.layout
         failed = QPSolution(dx=np.zeros(L.nx), move_duals=np.zeros(L.n), ok=False,
                             status="", solve_time_s=0.0)
-        info = result.info
-        status = str(info.status)
+        status = result.status
         if status == "interrupted":
             # OSQP catches SIGINT during its iterations and returns; the user asked to stop.
             self.solver = None
             raise KeyboardInterrupt
-        self.osqp_time_s += info.run_time
+        self.osqp_time_s += result.run_time
         # An unfinished solve still gives a usable trial step: the SCP judges every step by the
         # exact merit, so only a non-answer (infeasible, non-convex, NaN) is a failure.
         ok = (status in ("solved", "solved inaccurate", "maximum iterations reached")
@@ -305,12 +310,32 @@ class OsqpSubproblem:
         if not ok:
             self.solver = None
             return QPSolution(dx=failed.dx, move_duals=failed.move_duals, ok=False,
-                              status=status, solve_time_s=info.run_time)
+                              status=status, solve_time_s=result.run_time)
         return QPSolution(dx=np.array(result.x[: L.nx]),
                           move_duals=np.maximum(0.0, result.y[L.row_move: L.row_move + L.n]),
                           model_duals=np.maximum(0.0, result.y[: L.row_move]),
                           finished=status == "solved", ok=True, status=status,
-                          solve_time_s=info.run_time)
+                          solve_time_s=result.run_time)
+
+
+@dataclass(frozen=True)
+class _Result:
+    """What one OSQP solve left: its status, polish status, time and primal/dual solution."""
+
+    status: str
+    status_polish: int
+    run_time: float
+    x: np.ndarray
+    y: np.ndarray
+
+
+def _settings(values: dict):
+    """OSQP's settings object: its defaults with ``values`` set."""
+    settings = ext_builtin.OSQPSettings()
+    ext_builtin.osqp_set_default_settings(settings)
+    for key, value in values.items():
+        setattr(settings, key, value)
+    return settings
 
 
 def _sane(values: np.ndarray, largest: float) -> bool:

@@ -95,34 +95,53 @@ def test_an_osqp_failure_does_not_poison_the_next_problem(monkeypatch):
     problem = StepProblem.load(EPISODE_STEPS[3])
     clean = scp_for(problem).plan(problem)
     controller = scp_for(problem)
-    real_solve = osqp.OSQP.solve
+    real_run = sp.OsqpSubproblem._run
 
-    def failing(self, *args, **kwargs):
-        raise osqp.OSQPException("injected")
+    def failing(self, settings):
+        raise ValueError(7)  # how OSQP's extension reports an error code
 
-    monkeypatch.setattr(osqp.OSQP, "solve", failing)
+    monkeypatch.setattr(sp.OsqpSubproblem, "_run", failing)
     broken = controller.plan(problem)
     assert broken.status == "solver_error"
     assert problem.max_violation(broken.x) <= 1e-9
-    monkeypatch.setattr(osqp.OSQP, "solve", real_solve)
+    monkeypatch.setattr(sp.OsqpSubproblem, "_run", real_run)
     assert np.array_equal(controller.plan(problem).x, clean.x)
+
+
+@pytest.mark.parametrize("path", EPISODE_STEPS[:4])
+def test_the_extension_path_solves_as_osqps_python_interface(path):
+    """OsqpSubproblem drives OSQP's extension directly; osqp.OSQP, with its own checks, given
+    the same matrices and settings, must find the same QP solution bit for bit."""
+    problem = StepProblem.load(path)
+    controller = scp_for(problem)
+    reach = controller._reach(problem)
+    nu = controller._penalty(problem)
+    pairs = controller._screened_pairs(problem, reach)
+    x, _, lin = controller._start(problem, reach, nu)
+    curvature = controller._objective_curvature(problem, x, lin, reach)
+    data = controller._qp_data(problem, x, lin, pairs, np.zeros(problem.n_robots), reach, nu,
+                               reach, curvature)
+    qp = sp.OsqpSubproblem(sp.Layout(problem.n_robots, problem.n_targets,
+                                     problem.has_risk_constraint, pairs))
+    p_values, q, a_values, lower, upper = qp._values(data)
+    qp._p_matrix.data, qp._a_matrix.data = p_values, a_values
+    reference = osqp.OSQP(algebra="builtin")
+    reference.setup(P=qp._p_matrix.copy(), q=q, A=qp._a_matrix.copy(), l=lower, u=upper,
+                    **{**sp.OsqpSubproblem.SETTINGS, **sp.OsqpSubproblem.TIGHT})
+    expected = reference.solve(raise_error=False)
+    result = qp._solve(data, tight=True)
+    assert result.status == str(expected.info.status)
+    assert np.array_equal(result.x, expected.x) and np.array_equal(result.y, expected.y)
 
 
 def test_osqp_interrupted_becomes_keyboard_interrupt(monkeypatch):
     problem = StepProblem.load(PAPER_STEP)
-    real_solve = osqp.OSQP.solve
+    real_run = sp.OsqpSubproblem._run
 
-    def interrupted(self, *args, **kwargs):
-        result = real_solve(self, *args, **kwargs)
+    def interrupted(self, settings):
+        return replace(real_run(self, settings), status="interrupted")
 
-        class Info:
-            status = "interrupted"
-            run_time = 0.0
-
-        result.info = Info()
-        return result
-
-    monkeypatch.setattr(osqp.OSQP, "solve", interrupted)
+    monkeypatch.setattr(sp.OsqpSubproblem, "_run", interrupted)
     with pytest.raises(KeyboardInterrupt):
         scp_for(problem).plan(problem)
 
