@@ -160,24 +160,25 @@ class SCPController(Controller):
         changes nothing a step can gain, and 1e300 would overflow the QP)."""
         points = np.vstack([problem.robots, problem.target_mean])
         span = float(np.max(points.max(axis=0) - points.min(axis=0)))
-        sigma = float(np.sqrt(np.max(np.linalg.eigvalsh(problem.risk_sigma))))
-        cap = 2.0 * span + problem.n_robots * problem.params.d_n + 20.0 * sigma + 100.0
+        cap = (2.0 * span + problem.n_robots * problem.params.d_n
+               + 20.0 * problem.team.risk_terms["spread"] + 100.0)
         return min(problem.params.d_m, cap)
 
-    def _start(self, problem: StepProblem, reach: float, nu: float):
-        """The best by merit of x0, ``problem.x_start`` (a warm start) and the
-        steepest-descent point on the move disc; its merit, and x0's linearisation."""
+    def _start(self, problem: StepProblem, reach: float, nu: float, lin, merit: float):
+        """The best by merit of x0 (its linearisation ``lin`` and merit given),
+        ``problem.x_start`` (a warm start) and the steepest-descent point on the move disc;
+        its merit and linearisation."""
         x0 = problem.robots
         candidates = [x0]
         if problem.x_start is not None:
             candidates.append(project_to_move_limit(problem, np.array(problem.x_start)))
-        lin = problem.linearise(x0)
         grad = self._objective_gradient(problem, lin)
         norm = np.sqrt(np.einsum("na,na->n", grad, grad))[:, None]
         steepest = x0 - reach * grad / np.where(norm > 0, norm, 1.0)
         candidates.append(project_to_move_limit(problem, steepest))
         lins = [lin] + [problem.linearise(c) for c in candidates[1:]]
-        merits = [self._merit(problem, c, nu, at) for c, at in zip(candidates, lins, strict=True)]
+        merits = [merit] + [self._merit(problem, c, nu, at)
+                            for c, at in zip(candidates[1:], lins[1:], strict=True)]
         best = int(np.argmin(merits))
         return candidates[best].copy(), merits[best], lins[best]
 
@@ -281,10 +282,16 @@ class SCPController(Controller):
         nu = self._penalty(problem)
         reach = self._reach(problem)
         pairs = self._screened_pairs(problem, reach)
+        lin = problem.linearise(problem.robots)
+        merit = self._merit(problem, problem.robots, nu, lin)
+        if merit == 0.0:
+            # Slacks, spacing violation and tie-break all 0: x0 is a global optimum.
+            x = hold_position(problem)
+            return x, Solution(x=x, diagnostics={"qp_solves": 0, "osqp_time_s": 0.0,
+                                                 "screened_pairs": int(len(pairs))})
         qp = self._subproblem(problem, pairs)
         osqp_before = getattr(qp, "osqp_time_s", 0.0)
-
-        x, merit, lin = self._start(problem, reach, nu)
+        x, merit, lin = self._start(problem, reach, nu, lin, merit)
         if not np.isfinite(merit):
             return hold_position(problem), Solution(
                 x=hold_position(problem), solver_error=True,

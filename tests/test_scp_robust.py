@@ -117,7 +117,9 @@ def test_the_extension_path_solves_as_osqps_python_interface(path):
     reach = controller._reach(problem)
     nu = controller._penalty(problem)
     pairs = controller._screened_pairs(problem, reach)
-    x, _, lin = controller._start(problem, reach, nu)
+    lin = problem.linearise(problem.robots)
+    x, _, lin = controller._start(problem, reach, nu, lin,
+                                  controller._merit(problem, problem.robots, nu, lin))
     curvature = controller._objective_curvature(problem, x, lin, reach)
     data = controller._qp_data(problem, x, lin, pairs, np.zeros(problem.n_robots), reach, nu,
                                reach, curvature)

@@ -213,6 +213,40 @@ class TeamModel:
         """Index arrays (i, k), i < k, of every robot pair."""
         return np.triu_indices(self.n_robots, 1)
 
+    @cached_property
+    def risk_terms(self) -> dict:
+        """The risk fields' x-independent pieces, as 2×2 components (:mod:`.sym2`):
+        log φ_j's peak log(c_j/(2π√det Σ_j)), Σ_j⁻¹, and the largest standard deviation of
+        any Σ_j."""
+        sigma = sym2.components(self.risk_sigma)
+        return {"log_peak": _frozen(np.log(risk_peak(self.risk_c, self.risk_sigma))),
+                "sigma_inv": _frozen(sym2.inverse(sigma)),
+                "spread": float(np.sqrt(np.max(sym2.eigenvalues(sigma)[1])))}
+
+    def sensor_terms(self, gamma: np.ndarray) -> dict:
+        """What depends on the working sensors Γ alone, computed once per Γ an episode
+        meets (Γ changes only when a sensor fails): Γ_il·w_l, the Gramian blocks
+        G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×p×p and as components) and whether the
+        working sensors observe every target (MODEL.md §6)."""
+        key = (gamma.shape, gamma.dtype.str, gamma.tobytes())
+        terms = self._sensor_terms.get(key)
+        if terms is None:
+            grams = robot_gram(gamma, self.sensors)
+            per_target = np.broadcast_to(grams[:, None],
+                                         (self.n_robots, self.n_targets, DIM, DIM))
+            blocks = horizon_sum(per_target, self.transition_powers).transpose(1, 0, 2, 3)
+            terms = {"gain": _frozen(gamma * self.sensors.w), "blocks": _frozen(blocks),
+                     "gram": _frozen(sym2.components(blocks)),
+                     "observable": observable(grams.sum(axis=0), self.transition_powers)}
+            if len(self._sensor_terms) >= 64:
+                self._sensor_terms.pop(next(iter(self._sensor_terms)))
+            self._sensor_terms[key] = terms
+        return terms
+
+    @cached_property
+    def _sensor_terms(self) -> dict:
+        return {}
+
     def sensing_margin(self, gamma: np.ndarray) -> float:
         """Δ of the working sensors Γ: fixed by ``delta``, else MODEL.md §7 against Γ⁰."""
         if self.delta is not None:
@@ -294,20 +328,20 @@ class StepProblem:
     def gramian_blocks(self) -> np.ndarray:
         """G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×p×p): the unweighted Gramian blocks of the
         SOG, which the immunities π_j(x_i) weight; they do not depend on x."""
-        grams = robot_gram(self.gamma, self.sensors)
-        per_target = np.broadcast_to(grams[:, None], (self.n_robots, self.n_targets, DIM, DIM))
-        return horizon_sum(per_target, self.transition_powers).transpose(1, 0, 2, 3)
+        return self.team.sensor_terms(self.gamma)["blocks"]
 
     @cached_property
     def _model(self) -> dict:
         """The x-independent pieces of f_j and g as 2×2 components (:mod:`.sym2`), built once:
-        Γ_il·w_l, λ, h_lᵀh_l, (P_j⁻)⁻¹, log φ_j's peak, Σ_j⁻¹ and G_ji."""
-        return {"gain": self.gamma * self.sensors.w, "lam": self.sensors.lam,
+        Γ_il·w_l, λ, h_lᵀh_l, (P_j⁻)⁻¹, log φ_j's peak, Σ_j⁻¹ and G_ji (the team keeps those
+        that do not change from step to step)."""
+        sensor_terms = self.team.sensor_terms(self.gamma)
+        risk_terms = self.team.risk_terms
+        return {"gain": sensor_terms["gain"], "lam": self.sensors.lam,
                 "outer": self.sensors.outer_components,
                 "prior": sym2.inverse(sym2.components(self.target_cov)),
-                "log_peak": np.log(risk_peak(self.risk_c, self.risk_sigma)),
-                "sigma_inv": sym2.inverse(sym2.components(self.risk_sigma)),
-                "gram": sym2.components(self.gramian_blocks)}
+                "log_peak": risk_terms["log_peak"], "sigma_inv": risk_terms["sigma_inv"],
+                "gram": sensor_terms["gram"]}
 
     def _offsets(self, x: np.ndarray) -> np.ndarray:
         return x[:, None, :] - self.target_mean[None, :, :]
@@ -324,10 +358,10 @@ class StepProblem:
         return team_sog_trace_inverse(d, model["log_peak"], model["sigma_inv"], model["gram"],
                                       gradient=gradient)
 
-    @cached_property
+    @property
     def observable(self) -> bool:
         """Whether the working sensors observe every target (MODEL.md §6)."""
-        return observable(robot_gram(self.gamma, self.sensors).sum(axis=0), self.transition_powers)
+        return self.team.sensor_terms(self.gamma)["observable"]
 
     @cached_property
     def sensing_margin(self) -> float:
