@@ -110,7 +110,7 @@ def hold_position(problem: StepProblem) -> np.ndarray:
 def project_to_move_limit(problem: StepProblem, x: np.ndarray) -> np.ndarray:
     """Each x_i pulled radially onto the disc ‖x_i − x_i0‖ ≤ d_m (unchanged inside it)."""
     offset = x - problem.robots
-    length = np.linalg.norm(offset, axis=1)
+    length = np.sqrt(offset[:, 0] * offset[:, 0] + offset[:, 1] * offset[:, 1])
     limit = problem.params.d_m * (1.0 - 1e-12)
     scale = np.where(length > limit, limit / np.maximum(length, 1e-300), 1.0)
     return problem.robots + offset * scale[:, None]

@@ -71,9 +71,8 @@ class SCPController(Controller):
     def _merit(self, problem: StepProblem, x: np.ndarray, nu: float, lin=None) -> float:
         """The exact merit at x, from the linearisation at x when the caller has it."""
         if lin is None:
-            f = problem.tracking_error(x)
-            g = problem.sog_trace_inverse(x) if problem.has_risk_constraint else 0.0
-            log_h = problem.log_robot_risk(x) if problem.has_robot_risk_constraint else None
+            f, g, log_h = problem.values(x)
+            g = g if problem.has_risk_constraint else 0.0
         else:
             f, g, log_h = lin.f, (lin.g if problem.has_risk_constraint else 0.0), lin.log_h
         _, _, objective = problem.objective_terms(f, g, log_h)
@@ -112,7 +111,7 @@ class SCPController(Controller):
         region."""
         params = problem.params
         m = problem.n_targets
-        hess_f, hess_g, hess_log_h = problem._hessian_blocks(x, floor=trust)
+        hess_f, hess_g, hess_log_h = problem.hessian_blocks(lin, floor=trust)
         if duals is None:
             weight_f = np.where(lin.f > np.asarray(params.rho1),
                                 params.w1 * problem.delta_eff, 0.0)

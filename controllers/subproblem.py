@@ -339,8 +339,8 @@ def _settings(values: dict):
 
 
 def _sane(values: np.ndarray, largest: float) -> bool:
-    """Finite and within ±largest (NaN fails both tests)."""
-    return bool(np.all(np.abs(values) <= largest))
+    """Finite and within ±largest (a NaN makes the maximum NaN, which fails the test)."""
+    return not values.size or bool(np.abs(values).max() <= largest)
 
 
 def _csc_permutation(rows, cols, shape):

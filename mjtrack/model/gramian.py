@@ -4,6 +4,9 @@
     g(x)   = Tr(O_Π(x)⁻¹) = Σ_j Tr(O_j(x)⁻¹).
 """
 
+from dataclasses import dataclass
+from functools import cached_property
+
 import numpy as np
 
 from mjtrack.model import sym2
@@ -88,48 +91,81 @@ def sog_trace_inverse(
         gradient=gradient)
 
 
-def team_sog_trace_inverse(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
-                           gram: np.ndarray, *, gradient: bool = False):
-    """g(x) = Σ_j Tr(O_j(x)⁻¹), and with ``gradient`` also ∂g/∂x_i (N×p), from the offsets
-    d_ij = x_i − ê_j (N×M×p), log(c_j/(2π√det Σ_j)) (M), Σ_j⁻¹ (M×3) and
-    G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×3), 2×2 matrices as :mod:`~mjtrack.model.sym2`
-    components.
+@dataclass(frozen=True)
+class SogTerms:
+    """What g, its gradient and its Hessian blocks share at one x: the offsets d_ij = x_i − ê_j
+    (N×M×p), Σ_j⁻¹ (M×3), the immunities π_ij (N×M) and Q_j = O_j(x)⁻¹ as components (M×3;
+    None where some O_j is not positive definite, and then g = +∞)."""
 
-    From d(O⁻¹) = −O⁻¹ dO O⁻¹ and ∂π_j/∂x_i = Σ_j⁻¹ (x_i − ê_j):
+    offsets: np.ndarray
+    sigma_inv: np.ndarray
+    immunity: np.ndarray
+    inverse: np.ndarray | None
 
-        ∂g/∂x_i = −Σ_j Tr(O_j⁻² G_ji) · Σ_j⁻¹ (x_i − ê_j).
+    @cached_property
+    def immunity_gradient(self) -> np.ndarray:
+        """v_ij = ∇_{x_i} π_j = Σ_j⁻¹ (x_i − ê_j) (N×M×p)."""
+        return immunity_gradient_from_offsets(self.offsets, self.sigma_inv)
 
-    A Gramian that is not positive definite makes g = +∞ (gradient 0): the caller decides
-    what an unobservable step means; nothing here produces NaN.
-    """
+    @property
+    def g(self) -> float:
+        """g(x) = Σ_j Tr(O_j(x)⁻¹), +∞ when some O_j is singular."""
+        return np.inf if self.inverse is None else float(sym2.trace(self.inverse).sum())
+
+
+def sog_terms(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
+              gram: np.ndarray) -> SogTerms:
+    """The :class:`SogTerms` at the offsets d_ij = x_i − ê_j (N×M×p), from
+    log(c_j/(2π√det Σ_j)) (M), Σ_j⁻¹ (M×3) and G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×3),
+    2×2 matrices as :mod:`~mjtrack.model.sym2` components. A Gramian that is not positive
+    definite gives no inverse: the caller decides what an unobservable step means; nothing
+    here produces NaN."""
     pi = immunity_from_offsets(d, log_peak, sigma_inv)
     gramians = np.einsum("ij,jic->jc", pi, gram)
-    if not np.all(positive_definite(gramians)):
-        return (np.inf, np.zeros((d.shape[0], d.shape[2]))) if gradient else np.inf
-    inverse = sym2.inverse(gramians)
-    g = float(sym2.trace(inverse).sum())
-    if not gradient:
-        return g
-    coupling = np.einsum("jc,jic->ij", sym2.pairing(sym2.square(inverse)), gram)
-    grad = -np.einsum("ij,ija->ia", coupling, immunity_gradient_from_offsets(d, sigma_inv))
-    return g, grad
+    inverse = sym2.inverse(gramians) if np.all(positive_definite(gramians)) else None
+    return SogTerms(d, sigma_inv, pi, inverse)
 
 
-def team_sog_hessian(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
-                     gram: np.ndarray) -> np.ndarray:
-    """The diagonal blocks ∂²g/∂x_i² (N×3 components), arguments as
-    :func:`team_sog_trace_inverse` (which must give a finite g).
+def sog_gradient(terms: SogTerms, gram: np.ndarray) -> np.ndarray:
+    """∂g/∂x_i (N×p; 0 where g = +∞). From d(O⁻¹) = −O⁻¹ dO O⁻¹ and
+    ∂π_j/∂x_i = Σ_j⁻¹ (x_i − ê_j):
 
-    With Q_j = O_j⁻¹, v_ij = Σ_j⁻¹ (x_i − ê_j) and ∂O_j/∂x_i = G_ji v_ijᵀ:
+        ∂g/∂x_i = −Σ_j Tr(O_j⁻² G_ji) · Σ_j⁻¹ (x_i − ê_j).
+    """
+    if terms.inverse is None:
+        return np.zeros((terms.offsets.shape[0], terms.offsets.shape[2]))
+    coupling = np.einsum("jc,jic->ij", sym2.pairing(sym2.square(terms.inverse)), gram)
+    return -np.einsum("ij,ija->ia", coupling, terms.immunity_gradient)
+
+
+def sog_hessian(terms: SogTerms, gram: np.ndarray) -> np.ndarray:
+    """The diagonal blocks ∂²g/∂x_i² (N×3 components), for a finite g. With Q_j = O_j⁻¹,
+    v_ij = Σ_j⁻¹ (x_i − ê_j) and ∂O_j/∂x_i = G_ji v_ijᵀ:
 
         ∂²g/∂x_i² = Σ_j 2 Tr(Q_j G_ji Q_j² G_ji) v_ij v_ijᵀ − Tr(Q_j² G_ji) Σ_j⁻¹.
     """
-    pi = immunity_from_offsets(d, log_peak, sigma_inv)
-    inverse = sym2.inverse(np.einsum("ij,jic->jc", pi, gram))
+    inverse = terms.inverse
     square = sym2.pairing(sym2.square(inverse))
     coupling = np.einsum("jc,jic->ij", square, gram)
     # Tr(Q G Q² G) = Tr(Q² · G Q G)
     outer_weight = 2.0 * np.einsum("jic,jc->ij", sym2.congruence(gram, inverse[:, None]), square)
-    vv = sym2.outer(immunity_gradient_from_offsets(d, sigma_inv))
+    vv = sym2.outer(terms.immunity_gradient)
     return (np.einsum("ij,ijc->ic", outer_weight, vv)
-            - np.einsum("ij,jc->ic", coupling, sigma_inv))
+            - np.einsum("ij,jc->ic", coupling, terms.sigma_inv))
+
+
+def team_sog_trace_inverse(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
+                           gram: np.ndarray, *, gradient: bool = False):
+    """g(x) = Σ_j Tr(O_j(x)⁻¹), and with ``gradient`` also ∂g/∂x_i (N×p,
+    :func:`sog_gradient`), arguments as :func:`sog_terms`."""
+    terms = sog_terms(d, log_peak, sigma_inv, gram)
+    if not gradient:
+        return terms.g
+    return terms.g, sog_gradient(terms, gram)
+
+
+def team_sog_hessian(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
+                     gram: np.ndarray) -> np.ndarray:
+    """:func:`sog_hessian` from the offsets, arguments as :func:`sog_terms` (which must give
+    a finite g)."""
+    return sog_hessian(sog_terms(d, log_peak, sigma_inv, gram), gram)

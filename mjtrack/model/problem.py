@@ -11,7 +11,7 @@ Gramian blocks, the prior information) is computed once, on first use.
 """
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -22,23 +22,31 @@ from mjtrack import validation as v
 from mjtrack.errors import InputError
 from mjtrack.model import sym2
 from mjtrack.model.gramian import (
+    SogTerms,
     horizon_sum,
     observable,
     sog,
-    team_sog_hessian,
-    team_sog_trace_inverse,
+    sog_gradient,
+    sog_hessian,
+    sog_terms,
     transition_powers,
 )
 from mjtrack.model.margin import effective_margin, minimal_observable_count, sensing_margin
-from mjtrack.model.risk import risk_peak
+from mjtrack.model.risk import immunity_from_offsets, immunity_gradient_from_offsets, risk_peak
 from mjtrack.model.robot_risk import (
-    log_robot_risk,
-    log_robot_risk_hessian,
+    log_robot_risk_gradient,
+    log_robot_risk_hessian_from_terms,
+    log_robot_risk_terms,
     robot_risk,
     robot_risk_slack,
 )
 from mjtrack.model.sensors import SensorCatalogue, robot_gram
-from mjtrack.model.tracking import team_tracking_error, team_tracking_hessian
+from mjtrack.model.tracking import (
+    TrackingTerms,
+    tracking_gradient,
+    tracking_hessian,
+    tracking_terms,
+)
 
 STEP_FORMAT = "mjtrack-step/1"
 RESULT_FORMAT = "mjtrack-step-result/1"
@@ -159,6 +167,20 @@ class Linearisation:
     grad_g: np.ndarray
     log_h: np.ndarray | None = None
     grad_log_h: np.ndarray | None = None
+    terms: "_LocalTerms | None" = field(default=None, repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class _LocalTerms:
+    """What the values, gradients and Hessian blocks at one x share (so that
+    :meth:`StepProblem.hessian_blocks` computes none of it again): f_j's terms, g's terms
+    (None on an unobservable step), and while the per-robot bound is on the softmax weights of
+    log h_i and v_ij = Σ_j⁻¹(x_i − ê_j)."""
+
+    tracking: TrackingTerms
+    sog: SogTerms | None
+    robot_weights: np.ndarray | None
+    immunity_gradient: np.ndarray | None
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -346,19 +368,30 @@ class StepProblem:
     def _offsets(self, x: np.ndarray) -> np.ndarray:
         return x[:, None, :] - self.target_mean[None, :, :]
 
-    def _tracking(self, d: np.ndarray, gradient: bool):
+    def _tracking_terms(self, d: np.ndarray) -> TrackingTerms:
         model = self._model
-        return team_tracking_error(d, model["gain"], model["lam"], model["outer"],
-                                   model["prior"], gradient=gradient)
+        return tracking_terms(d, model["gain"], model["lam"], model["outer"], model["prior"])
 
-    def _sog(self, d: np.ndarray, gradient: bool):
+    def _sog_terms(self, d: np.ndarray) -> SogTerms | None:
+        """g's terms at the offsets d; None on an unobservable step (g = +∞ there)."""
         if not self.observable:
-            return (np.inf, np.zeros((d.shape[0], DIM))) if gradient else np.inf
+            return None
         model = self._model
-        return team_sog_trace_inverse(d, model["log_peak"], model["sigma_inv"], model["gram"],
-                                      gradient=gradient)
+        return sog_terms(d, model["log_peak"], model["sigma_inv"], model["gram"])
 
-    @property
+    def _immunity(self, d: np.ndarray, sog_terms: SogTerms | None) -> np.ndarray:
+        if sog_terms is not None:
+            return sog_terms.immunity
+        return immunity_from_offsets(d, self._model["log_peak"], self._model["sigma_inv"])
+
+    def values(self, x: np.ndarray):
+        """f_j(x) (M), g(x) (+∞ on an unobservable step) and log h_i(x) (N), exactly."""
+        d = self._offsets(x)
+        sog = self._sog_terms(d)
+        log_h, _ = log_robot_risk_terms(self._immunity(d, sog), self.params.failure_scale)
+        return (self._tracking_terms(d).f, np.inf if sog is None else sog.g, log_h)
+
+    @cached_property
     def observable(self) -> bool:
         """Whether the working sensors observe every target (MODEL.md §6)."""
         return self.team.sensor_terms(self.gamma)["observable"]
@@ -397,8 +430,12 @@ class StepProblem:
     def log_robot_risk(self, x: np.ndarray, *, gradient: bool = False):
         """log h_i(x_i) (and ∇_{x_i} log h_i), MODEL.md §12; see
         :func:`mjtrack.model.robot_risk.log_robot_risk`."""
-        return log_robot_risk(x, self.target_mean, self.risk_c, self.risk_sigma,
-                              self.params.failure_scale, gradient=gradient)
+        d = self._offsets(x)
+        log_h, weights = log_robot_risk_terms(self._immunity(d, None), self.params.failure_scale)
+        if not gradient:
+            return log_h
+        v = immunity_gradient_from_offsets(d, self._model["sigma_inv"])
+        return log_h, log_robot_risk_gradient(weights, v)
 
     def robot_risk_slack(self, log_h: np.ndarray) -> np.ndarray | None:
         """δ3_i = max(0, log h_i − log ρ3), 0 for exempt robots; None while the bound is off."""
@@ -408,11 +445,21 @@ class StepProblem:
 
     def tracking_error(self, x: np.ndarray, *, gradient: bool = False):
         """f_j(x) = Tr P_j(x) (and ∂f_j/∂x_i); see :func:`mjtrack.model.tracking.tracking_error`."""
-        return self._tracking(self._offsets(x), gradient)
+        terms = self._tracking_terms(self._offsets(x))
+        if not gradient:
+            return terms.f
+        return terms.f, tracking_gradient(terms, self.sensors.lam, self.sensors.outer_components)
 
     def sog_trace_inverse(self, x: np.ndarray, *, gradient: bool = False):
         """g(x) = Tr(O_Π(x)⁻¹) (and ∂g/∂x_i), +∞ on an unobservable step."""
-        return self._sog(self._offsets(x), gradient)
+        d = self._offsets(x)
+        terms = self._sog_terms(d)
+        g = np.inf if terms is None else terms.g
+        if not gradient:
+            return g
+        if terms is None:
+            return g, np.zeros((d.shape[0], DIM))
+        return g, sog_gradient(terms, self._model["gram"])
 
     def sog_trace(self, x: np.ndarray) -> float:
         """Tr(O_Π(x)) = Σ_j Tr(O_j(x)), the safety of a configuration in the paper's trade-off
@@ -421,32 +468,50 @@ class StepProblem:
         return float(np.trace(gramians, axis1=1, axis2=2).sum())
 
     def linearise(self, x: np.ndarray) -> Linearisation:
-        d = self._offsets(x)
-        f, grad_f = self._tracking(d, True)
-        g, grad_g = self._sog(d, True)
-        log_h = grad_log_h = None
-        if self.has_robot_risk_constraint:
-            log_h, grad_log_h = self.log_robot_risk(x, gradient=True)
-        return Linearisation(f=f, grad_f=grad_f, g=g, grad_g=grad_g, log_h=log_h,
-                             grad_log_h=grad_log_h)
-
-    def _hessian_blocks(self, x: np.ndarray, floor: float = 0.0):
-        """Each robot's own second derivatives at x, as 2×2 components: ∂²f_j/∂x_i² (M×N×3;
-        ``floor`` as in :func:`~mjtrack.model.tracking.team_tracking_hessian`),
-        ∂²g/∂x_i² (N×3; None without a finite SOG constraint) and ∂²log h_i/∂x_i² (N×3; None
-        while the per-robot bound is off). The blocks coupling two robots are not computed."""
+        """f_j, g, log h_i (while the per-robot bound is on) and their gradients at x, with
+        the terms :meth:`hessian_blocks` needs."""
         d = self._offsets(x)
         model = self._model
-        hess_f = team_tracking_hessian(d, model["gain"], model["lam"], model["outer"],
-                                       model["prior"], floor=floor)
+        tracking = self._tracking_terms(d)
+        sog = self._sog_terms(d)
+        if sog is None:
+            g, grad_g = np.inf, np.zeros((d.shape[0], DIM))
+        else:
+            g, grad_g = sog.g, sog_gradient(sog, model["gram"])
+        log_h = grad_log_h = weights = v = None
+        if self.has_robot_risk_constraint:
+            v = (sog.immunity_gradient if sog is not None
+                 else immunity_gradient_from_offsets(d, model["sigma_inv"]))
+            log_h, weights = log_robot_risk_terms(self._immunity(d, sog),
+                                                  self.params.failure_scale)
+            grad_log_h = log_robot_risk_gradient(weights, v)
+        return Linearisation(f=tracking.f, grad_f=tracking_gradient(tracking, model["lam"],
+                                                                    model["outer"]),
+                             g=g, grad_g=grad_g, log_h=log_h, grad_log_h=grad_log_h,
+                             terms=_LocalTerms(tracking, sog, weights, v))
+
+    def hessian_blocks(self, lin: Linearisation, floor: float = 0.0):
+        """Each robot's own second derivatives at the x of ``lin`` (this problem's
+        :meth:`linearise`), as 2×2 components: ∂²f_j/∂x_i² (M×N×3; ``floor`` as in
+        :func:`~mjtrack.model.tracking.tracking_hessian`), ∂²g/∂x_i² (N×3; None without the
+        SOG constraint, 0 where g = +∞) and ∂²log h_i/∂x_i² (N×3; None while the per-robot
+        bound is off). The blocks coupling two robots are not computed."""
+        terms, model = lin.terms, self._model
+        hess_f = tracking_hessian(terms.tracking, model["lam"], model["outer"], floor=floor)
         hess_g = None
         if self.has_risk_constraint:
-            hess_g = team_sog_hessian(d, model["log_peak"], model["sigma_inv"], model["gram"])
+            hess_g = (np.zeros((self.n_robots, 3)) if terms.sog.inverse is None
+                      else sog_hessian(terms.sog, model["gram"]))
         hess_log_h = None
         if self.has_robot_risk_constraint:
-            hess_log_h = log_robot_risk_hessian(x, self.target_mean, self.risk_c,
-                                                self.risk_sigma, self.params.failure_scale)
+            hess_log_h = log_robot_risk_hessian_from_terms(
+                terms.robot_weights, terms.immunity_gradient, lin.grad_log_h,
+                model["sigma_inv"])
         return hess_f, hess_g, hess_log_h
+
+    def _hessian_blocks(self, x: np.ndarray, floor: float = 0.0):
+        """:meth:`hessian_blocks` at x."""
+        return self.hessian_blocks(self.linearise(x), floor)
 
     def move_excess(self, x: np.ndarray) -> np.ndarray:
         """‖x_i − x_i0‖ − d_m per robot (positive where the move limit is broken)."""
@@ -486,9 +551,7 @@ class StepProblem:
         x = np.asarray(x, dtype=float)
         if x.shape != self.robots.shape:
             raise InputError("x", f"must have shape {self.robots.shape}, got {x.shape}")
-        d = self._offsets(x)
-        f, g = self._tracking(d, False), self._sog(d, False)
-        log_h = self.log_robot_risk(x)
+        f, g, log_h = self.values(x)
         delta1, delta2, objective = self.objective_terms(f, g, log_h)
         return Evaluation(
             objective=float(objective),

@@ -18,32 +18,32 @@ from mjtrack.model.risk import immunity, immunity_gradient
 def log_robot_risk(points: np.ndarray, centres: np.ndarray, c: np.ndarray, sigma: np.ndarray,
                    scale: float, *, gradient: bool = False):
     """log h_i(x_i) = log s + logsumexp_j(−π_j(x_i)) per robot (N), and with ``gradient``
-
-        ∇_{x_i} log h_i = −Σ_j w_ij Σ_j⁻¹ (x_i − e_j),   w_ij = φ_j(x_i) / Σ_k φ_k(x_i)
-
-    (N×p; h_i depends on x_i alone). ``points`` N×p, ``centres`` M×p. With s = 0 nothing is
-    ever detected: log h_i = −∞ and the gradient is 0.
-    """
-    n = points.shape[0]
-    if scale == 0.0:
-        log_h = np.full(n, -np.inf)
-        return (log_h, np.zeros_like(points, dtype=float)) if gradient else log_h
-    log_sum, weights = _log_sum_and_weights(points, centres, c, sigma)
-    log_h = np.log(scale) + log_sum
+    ∇_{x_i} log h_i (N×p): :func:`log_robot_risk_terms` from the immunities of ``points``
+    (N×p) to the targets at ``centres`` (M×p)."""
+    log_h, weights = log_robot_risk_terms(immunity(points, centres, c, sigma), scale)
     if not gradient:
         return log_h
-    grad = -np.einsum("ij,ija->ia", weights, immunity_gradient(points, centres, sigma))
-    return log_h, grad
+    return log_h, log_robot_risk_gradient(weights, immunity_gradient(points, centres, sigma))
 
 
-def _log_sum_and_weights(points, centres, c, sigma):
-    """logsumexp_j(−π_j(x_i)) (N) and the softmax weights w_ij ∝ φ_j(x_i) (N×M), computed
-    from the immunities with the largest exponent taken out, so nothing underflows."""
-    exponent = -immunity(points, centres, c, sigma)
+def log_robot_risk_terms(pi: np.ndarray, scale: float):
+    """log h_i = log s + logsumexp_j(−π_ij) (N) and the softmax weights
+    w_ij = φ_j(x_i) / Σ_k φ_k(x_i) (N×M) from the immunities π_ij (N×M), with the largest
+    exponent taken out so that nothing underflows. With s = 0 nothing is ever detected:
+    log h_i = −∞ and the weights are 0."""
+    if scale == 0.0:
+        return np.full(pi.shape[0], -np.inf), np.zeros(pi.shape)
+    exponent = -pi
     top = exponent.max(axis=1, keepdims=True)
     shifted = np.exp(exponent - top)
     total = shifted.sum(axis=1)
-    return top[:, 0] + np.log(total), shifted / total[:, None]
+    return np.log(scale) + (top[:, 0] + np.log(total)), shifted / total[:, None]
+
+
+def log_robot_risk_gradient(weights: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """∇_{x_i} log h_i = −Σ_j w_ij Σ_j⁻¹ (x_i − e_j) (N×p; h_i depends on x_i alone), from
+    the weights of :func:`log_robot_risk_terms` and v_ij = Σ_j⁻¹ (x_i − e_j) (N×M×p)."""
+    return -np.einsum("ij,ija->ia", weights, v)
 
 
 def robot_risk(log_h: np.ndarray) -> np.ndarray:
@@ -60,17 +60,21 @@ def robot_risk_slack(log_h: np.ndarray, rho3: float, bounded: np.ndarray) -> np.
 
 def log_robot_risk_hessian(points: np.ndarray, centres: np.ndarray, c: np.ndarray,
                            sigma: np.ndarray, scale: float) -> np.ndarray:
+    """∂²log h_i/∂x_i² (N×3 components): :func:`log_robot_risk_hessian_from_terms` at
+    ``points``."""
+    _, weights = log_robot_risk_terms(immunity(points, centres, c, sigma), scale)
+    v = immunity_gradient(points, centres, sigma)
+    return log_robot_risk_hessian_from_terms(weights, v, log_robot_risk_gradient(weights, v),
+                                             sym2.inverse(sym2.components(sigma)))
+
+
+def log_robot_risk_hessian_from_terms(weights: np.ndarray, v: np.ndarray, grad: np.ndarray,
+                                      sigma_inv: np.ndarray) -> np.ndarray:
     """∂²log h_i/∂x_i² (N×3 symmetric components, :mod:`~mjtrack.model.sym2`), the Hessian of
-    a log-sum-exp of −π_j: with w_ij as in :func:`log_robot_risk`, v_ij = Σ_j⁻¹ (x_i − e_j),
+    a log-sum-exp of −π_j: with the weights w_ij, v_ij = Σ_j⁻¹ (x_i − e_j) (N×M×p), the
+    gradient ∇log h_i (N×p) and Σ_j⁻¹ (M×3),
 
         ∂²log h_i/∂x_i² = Σ_j w_ij (v_ij v_ijᵀ − Σ_j⁻¹) − ∇log h_i ∇log h_iᵀ
 
-    (0 with s = 0)."""
-    if scale == 0.0:
-        return np.zeros((points.shape[0], 3))
-    _, weights = _log_sum_and_weights(points, centres, c, sigma)
-    v = immunity_gradient(points, centres, sigma)
-    grad = -np.einsum("ij,ija->ia", weights, v)
-    vv = sym2.outer(v)
-    sigma_inv = sym2.inverse(sym2.components(sigma))
-    return np.einsum("ij,ijc->ic", weights, vv - sigma_inv[None]) - sym2.outer(grad)
+    (0 with s = 0, where the weights and the gradient are 0)."""
+    return np.einsum("ij,ijc->ic", weights, sym2.outer(v) - sigma_inv[None]) - sym2.outer(grad)

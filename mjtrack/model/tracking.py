@@ -6,6 +6,8 @@
 every target is a few vectorised flops, not M calls of a general inverse.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mjtrack.model import sym2
@@ -41,23 +43,79 @@ def posterior(distances: np.ndarray, gain: np.ndarray, lam: np.ndarray, outer: n
     return sym2.inverse(prior + weights.sum(axis=0) @ outer), weights
 
 
-def team_tracking_error(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray,
-                        outer: np.ndarray, prior: np.ndarray, *, gradient: bool = False):
-    """f_j(x) = Tr P_j(x) (M), and with ``gradient`` also ∂f_j/∂x_i (M×N×p), from the offsets
-    x_i − ê_j (N×M×p) and the components of :func:`posterior`.
+@dataclass(frozen=True)
+class TrackingTerms:
+    """What f_j, its gradient and its Hessian blocks share at one x: r_ij, u_ij (N×M, N×M×p),
+    P_j(x) as components (M×3) and the information weights W_ijl (N×M×U)."""
 
-    From dP = −P dΛ P and ∂W_ijl/∂x_i = −λ_l W_ijl u_ij:
+    distances: np.ndarray
+    units: np.ndarray
+    cov: np.ndarray
+    weights: np.ndarray
+
+    @property
+    def f(self) -> np.ndarray:
+        """f_j(x) = Tr P_j(x) (M)."""
+        return sym2.trace(self.cov)
+
+
+def tracking_terms(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray, outer: np.ndarray,
+                   prior: np.ndarray) -> TrackingTerms:
+    """The :class:`TrackingTerms` at the offsets x_i − ê_j (N×M×p); the other arguments as
+    :func:`posterior`."""
+    distances, units = distances_and_units(offsets)
+    cov, weights = posterior(distances, gain, lam, outer, prior)
+    return TrackingTerms(distances, units, cov, weights)
+
+
+def tracking_gradient(terms: TrackingTerms, lam: np.ndarray, outer: np.ndarray) -> np.ndarray:
+    """∂f_j/∂x_i (M×N×p). From dP = −P dΛ P and ∂W_ijl/∂x_i = −λ_l W_ijl u_ij:
 
         ∂f_j/∂x_i = Σ_l λ_l · W_ijl · (h_l P_j² h_lᵀ) · u_ij,   h_l P² h_lᵀ = Tr(P² h_lᵀh_l).
     """
-    distances, units = distances_and_units(offsets)
-    cov, weights = posterior(distances, gain, lam, outer, prior)
-    f = sym2.trace(cov)
+    sensitivity = sym2.pairing(sym2.square(terms.cov)) @ outer.T
+    scale = np.einsum("ijl,jl->ji", terms.weights * lam, sensitivity)
+    return scale[:, :, None] * terms.units.transpose(1, 0, 2)
+
+
+def tracking_hessian(terms: TrackingTerms, lam: np.ndarray, outer: np.ndarray, *,
+                     floor: float = 0.0) -> np.ndarray:
+    """The diagonal blocks ∂²f_j/∂x_i² (M×N×3 components); with ``floor`` > 0 the
+    tangential term below uses max(r_ij, floor) (f_j is a cone in x_i at r_ij = 0, whose
+    tangential curvature s/r has no meaning for a step longer than r).
+
+    With A_ij = Σ_l λ_l W_ijl h_lᵀh_l, B_ij = Σ_l λ_l² W_ijl h_lᵀh_l, ∂f_j/∂x_i = s_ij·u_ij,
+    s_ij = Tr(P_j² A_ij), and ∂P_j/∂x_i = u_ij·P_j A_ij P_j:
+
+        ∂²f_j/∂x_i² = (s_ij / r_ij)(I − u_ij u_ijᵀ) + t_ij u_ij u_ijᵀ,
+        t_ij = 2 Tr(P_j A_ij P_j² A_ij) − Tr(P_j² B_ij),
+
+    0 where a robot sits on an estimate (r_ij = 0, where the gradient's subgradient is 0).
+    """
+    cov, weights, distances = terms.cov, terms.weights, terms.distances
+    a = (weights * lam) @ outer
+    b = (weights * lam * lam) @ outer
+    square = sym2.pairing(sym2.square(cov))
+    s = np.einsum("ijc,jc->ij", a, square)
+    # Tr(P A P² A) = Tr(P² · A P A)
+    t = np.einsum("ijc,jc->ij", 2.0 * sym2.congruence(a, cov[None]) - b, square)
+    on = distances > 0.0
+    radial = np.where(on, s / np.where(on, np.maximum(distances, floor), 1.0), 0.0)
+    uu = sym2.outer(terms.units)
+    identity = np.array([1.0, 0.0, 1.0])
+    blocks = radial[..., None] * (identity - uu) + t[..., None] * uu
+    return blocks.transpose(1, 0, 2)
+
+
+def team_tracking_error(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray,
+                        outer: np.ndarray, prior: np.ndarray, *, gradient: bool = False):
+    """f_j(x) = Tr P_j(x) (M), and with ``gradient`` also ∂f_j/∂x_i (M×N×p,
+    :func:`tracking_gradient`), from the offsets x_i − ê_j (N×M×p) and the components of
+    :func:`posterior`."""
+    terms = tracking_terms(offsets, gain, lam, outer, prior)
     if not gradient:
-        return f
-    sensitivity = sym2.pairing(sym2.square(cov)) @ outer.T
-    scale = np.einsum("ijl,jl->ji", weights * lam, sensitivity)
-    return f, scale[:, :, None] * units.transpose(1, 0, 2)
+        return terms.f
+    return terms.f, tracking_gradient(terms, lam, outer)
 
 
 def posterior_covariance(
@@ -93,30 +151,7 @@ def tracking_error(
 def team_tracking_hessian(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray,
                           outer: np.ndarray, prior: np.ndarray, *,
                           floor: float = 0.0) -> np.ndarray:
-    """The diagonal blocks ∂²f_j/∂x_i² (M×N×3 components), arguments as
-    :func:`team_tracking_error`; with ``floor`` > 0 the tangential term below uses
-    max(r_ij, floor) (f_j is a cone in x_i at r_ij = 0, whose tangential curvature s/r has
-    no meaning for a step longer than r).
-
-    With A_ij = Σ_l λ_l W_ijl h_lᵀh_l, B_ij = Σ_l λ_l² W_ijl h_lᵀh_l, ∂f_j/∂x_i = s_ij·u_ij,
-    s_ij = Tr(P_j² A_ij), and ∂P_j/∂x_i = u_ij·P_j A_ij P_j:
-
-        ∂²f_j/∂x_i² = (s_ij / r_ij)(I − u_ij u_ijᵀ) + t_ij u_ij u_ijᵀ,
-        t_ij = 2 Tr(P_j A_ij P_j² A_ij) − Tr(P_j² B_ij),
-
-    0 where a robot sits on an estimate (r_ij = 0, where the gradient's subgradient is 0).
-    """
-    distances, units = distances_and_units(offsets)
-    cov, weights = posterior(distances, gain, lam, outer, prior)
-    a = (weights * lam) @ outer
-    b = (weights * lam * lam) @ outer
-    square = sym2.pairing(sym2.square(cov))
-    s = np.einsum("ijc,jc->ij", a, square)
-    # Tr(P A P² A) = Tr(P² · A P A)
-    t = np.einsum("ijc,jc->ij", 2.0 * sym2.congruence(a, cov[None]) - b, square)
-    on = distances > 0.0
-    radial = np.where(on, s / np.where(on, np.maximum(distances, floor), 1.0), 0.0)
-    uu = sym2.outer(units)
-    identity = np.array([1.0, 0.0, 1.0])
-    blocks = radial[..., None] * (identity - uu) + t[..., None] * uu
-    return blocks.transpose(1, 0, 2)
+    """:func:`tracking_hessian` from the offsets x_i − ê_j, arguments as
+    :func:`team_tracking_error`."""
+    return tracking_hessian(tracking_terms(offsets, gain, lam, outer, prior), lam, outer,
+                            floor=floor)
