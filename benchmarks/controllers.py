@@ -25,7 +25,8 @@ from mjtrack.model.problem import StepProblem  # noqa: E402
 
 SIZE_CLASSES = [("N<=6", lambda path, n: n <= 6), ("N=10-30", lambda path, n: n >= 10)]
 EPISODE_CLASSES = [(f"{s}-{arm}", lambda path, n, prefix=f"{s}-{arm}-": path.name.startswith(
-    prefix)) for s in ("paper-exp1", "paper-exp2", "team-30x10") for arm in ("risk", "norisk")]
+    prefix)) for s in ("paper-exp1", "paper-exp2", "team-30x10")
+    for arm in ("risk", "norisk", "robotrisk")]
 
 
 def max_violation_where_snopt_feasible(rows) -> float:

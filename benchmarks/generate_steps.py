@@ -4,9 +4,9 @@ Generated (default): a seeded set with N from 2 to 30, M from 1 to 10, heterogen
 partly failed Γ, both paper parameter sets, fixed Δ, risk-aware and no-risk, robots starting
 too close.
 
-From episodes (``--episodes``): run headless episodes of the bundled scenarios (risk-aware
-and no-risk, ``scp``) and save the program of every ``--every``-th step, ``log.step_problem(t)``:
-the problems an episode really poses.
+From episodes (``--episodes``): run headless episodes of the bundled scenarios (risk-aware,
+no-risk and per-robot risk with reproduce's ρ3, ``scp``) and save the program of every
+``--every``-th step, ``log.step_problem(t)``: the problems an episode really poses.
 
     python benchmarks/generate_steps.py [OUT_DIR] [--seed S]
     python benchmarks/generate_steps.py OUT_DIR --episodes [--scenarios A B ...] [--every K]
@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjtrack.experiments.reproduce import DEFAULT_RHO3 as ROBOT_RISK_RHO3
 from mjtrack.generate import random_problem
 
 SIZES = [(2, 1), (2, 2), (3, 2), (4, 2), (6, 3), (10, 4), (15, 5), (20, 8), (30, 10)]
@@ -40,6 +41,7 @@ def generate(out: Path, seed: int, per_size: int = 6) -> list[Path]:
     return written
 
 
+
 def from_episodes(out: Path, scenario_names=EPISODE_SCENARIOS, every: int = 5,
                   seed: int = 0, steps: int | None = None) -> list[Path]:
     """Step files ``<scenario>-<arm>-s<seed>-t<step>.json`` of closed-loop episodes."""
@@ -50,8 +52,9 @@ def from_episodes(out: Path, scenario_names=EPISODE_SCENARIOS, every: int = 5,
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name in scenario_names:
-        for risk_aware, arm in ((True, "risk"), (False, "norisk")):
-            sc = scenarios.load(name).with_options(risk_aware=risk_aware, seed=seed, steps=steps)
+        for options, arm in (({}, "risk"), ({"risk_aware": False}, "norisk"),
+                             ({"robot_risk": ROBOT_RISK_RHO3}, "robotrisk")):
+            sc = scenarios.load(name).with_options(seed=seed, steps=steps, **options)
             log = run_episode(sc, controllers.create("scp", sc.n_robots, sc.n_targets))
             for t in range(0, log.steps, every):
                 path = out / f"{name}-{arm}-s{seed}-t{t:04d}.json"
