@@ -3,6 +3,8 @@
 target (prefix ``target<j>/``), composed at run time with ``mujoco.MjSpec``; positions in,
 velocity commands out."""
 
+import copy
+from functools import lru_cache
 from importlib import resources
 
 import mujoco
@@ -25,6 +27,15 @@ def compose(n_robots: int, n_targets: int, timestep: float) -> mujoco.MjSpec:
     return spec
 
 
+@lru_cache(maxsize=16)
+def compiled(n_robots: int, n_targets: int, timestep: float) -> tuple[mujoco.MjModel, str]:
+    """The compiled model of :func:`compose` and its MJCF, built once per process and size:
+    composing and compiling take milliseconds, as long as a short episode's steps. Never
+    handed out: each :class:`World` runs its own copy."""
+    spec = compose(n_robots, n_targets, timestep)
+    return spec.compile(), spec.to_xml()
+
+
 class World:
     """Positions and velocity commands of the robots and targets, by index, over MuJoCo.
 
@@ -34,9 +45,8 @@ class World:
     COMMAND_EVERY = 10
 
     def __init__(self, n_robots: int, n_targets: int, timestep: float):
-        spec = compose(n_robots, n_targets, timestep)
-        self._init(spec.compile(), n_robots, n_targets)
-        self.mjcf = spec.to_xml()
+        model, self.mjcf = compiled(int(n_robots), int(n_targets), float(timestep))
+        self._init(copy.copy(model), n_robots, n_targets)
 
     @classmethod
     def from_mjcf(cls, mjcf: str, n_robots: int, n_targets: int) -> "World":
@@ -56,6 +66,11 @@ class World:
         self._target_v = self._addresses("target", n_targets, "dofadr")
         self._robot_u = self._actuators("robot", n_robots)
         self._target_u = self._actuators("target", n_targets)
+        # Every body's addresses in one table, robots first: drive() reads and writes all of
+        # them with one indexing each.
+        self._body_q = np.concatenate([self._robot_q, self._target_q])
+        self._body_v = np.concatenate([self._robot_v, self._target_v])
+        self._body_u = np.concatenate([self._robot_u, self._target_u])
         self.state_spec = mujoco.mjtState.mjSTATE_INTEGRATION
         self.state_size = mujoco.mj_stateSize(self.model, self.state_spec)
 
@@ -99,22 +114,20 @@ class World:
         Returns the simulation time and the full ``qpos`` after each chunk: the motion within
         the period, which a video replays between the logged states.
         """
-        dt = self.model.opt.timestep
-        done = 0
-        times, qpos = [], []
-        while done < substeps:
-            chunk = min(self.COMMAND_EVERY, substeps - done)
+        model, data = self.model, self.data
+        dt = model.opt.timestep
+        goals = np.concatenate([robot_goals, target_goals])
+        chunks = range(0, substeps, self.COMMAND_EVERY)
+        times, qpos = np.empty(len(chunks)), np.empty((len(chunks), model.nq))
+        for k, done in enumerate(chunks):
             remaining = max(substeps - done, 3) * dt
-            self.command((robot_goals - self.robot_positions()) / remaining,
-                         (target_goals - self.target_positions()) / remaining)
-            mujoco.mj_step(self.model, self.data, nstep=chunk)
-            done += chunk
-            times.append(self.data.time)
-            qpos.append(self.data.qpos.copy())
-        self.command(np.zeros((self.n_robots, 2)), np.zeros((self.n_targets, 2)))
-        self.data.qvel[self._robot_v] = 0.0
-        self.data.qvel[self._target_v] = 0.0
-        return np.array(times), np.array(qpos)
+            data.ctrl[self._body_u] = (goals - data.qpos[self._body_q]) / remaining
+            mujoco.mj_step(model, data, nstep=min(self.COMMAND_EVERY, substeps - done))
+            times[k] = data.time
+            qpos[k] = data.qpos
+        data.ctrl[self._body_u] = 0.0
+        data.qvel[self._body_v] = 0.0
+        return times, qpos
 
     def qpos_positions(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The robots' and targets' planar positions in rows of ``qpos`` (…×nq)."""
