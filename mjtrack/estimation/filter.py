@@ -21,46 +21,54 @@ class TeamKalmanFilter:
     def __init__(self, mean, cov, transition, process_noise, sensors: SensorCatalogue):
         self.mean = np.array(mean, dtype=float)
         self.cov = np.array(cov, dtype=float)
-        self.transition = np.asarray(transition, dtype=float)
-        self.process_noise = np.asarray(process_noise, dtype=float)
+        self.transition = _frozen(transition)
+        self.process_noise = _frozen(process_noise)
         self.sensors = sensors
+        self._prediction: tuple[bytes, np.ndarray, np.ndarray] | None = None
 
     @property
     def n_targets(self) -> int:
         return self.mean.shape[0]
 
     def predicted(self) -> tuple[np.ndarray, np.ndarray]:
-        """ê_j⁻ = A_j ê_j, P_j⁻ = A_j P_j A_jᵀ + Q_j, without changing the filter."""
-        mean = np.empty_like(self.mean)
-        cov = np.empty_like(self.cov)
-        for j in range(self.n_targets):
-            mean[j], cov[j] = kf_predict(self.mean[j], self.cov[j], F=self.transition[j],
-                                         Q=self.process_noise[j])
-        return mean, cov
+        """ê_j⁻ = A_j ê_j, P_j⁻ = A_j P_j A_jᵀ + Q_j, without changing the filter (read-only
+        arrays). A closed loop asks twice for the same prediction, for the program of step t
+        and as the prior of step t+1: the last one is kept, for the posterior it was made
+        from (compared by value, so that any change of ``mean`` or ``cov`` makes a new one)."""
+        key = self.mean.tobytes() + self.cov.tobytes()
+        if self._prediction is None or self._prediction[0] != key:
+            mean = np.empty_like(self.mean)
+            cov = np.empty_like(self.cov)
+            for j in range(self.n_targets):
+                mean[j], cov[j] = kf_predict(self.mean[j], self.cov[j], F=self.transition[j],
+                                             Q=self.process_noise[j])
+            self._prediction = (key, _frozen(mean), _frozen(cov))
+        return self._prediction[1], self._prediction[2]
 
     def predict(self) -> None:
-        self.mean, self.cov = self.predicted()
+        mean, cov = self.predicted()
+        self.mean, self.cov = mean.copy(), cov.copy()
 
-    def measurement_model(self, gamma: np.ndarray, robots: np.ndarray, j: int):
-        """Stacked H and block-diagonal R of every working sensor for target j, R evaluated at
-        the robots' positions and the current estimate ê_j (the team does not know e_j).
+    def measurement_model(self, gamma: np.ndarray, robots: np.ndarray):
+        """Stacked H and the variances of every working sensor, for every target: R_j is
+        diag(``variance[:, j]``), evaluated at the robots' positions and the current estimate
+        ê_j (the team does not know e_j).
 
         Rows are the working (robot i, type l) pairs in row-major order of Γ: robots in
         order, each robot's types in γ_i order (MODEL.md §2), R_ijl = 1 / (w_l·exp(−λ_l·r_ij)).
-        Also returns which rows carry information: a row whose R_ijl is beyond double
-        precision (an estimate so far away that w·e^{−λr} underflows) is left out, as R → ∞
-        leaves it, K → 0.
+        Also returns which rows carry information for which target (rows × M): a row whose
+        R_ijl is beyond double precision (an estimate so far away that w·e^{−λr} underflows)
+        is left out, as R → ∞ leaves it, K → 0. None, None, None without a working sensor.
         """
         robot_index, type_index = np.nonzero(gamma)
         if robot_index.size == 0:
             return None, None, None
-        distances = np.linalg.norm(robots[robot_index] - self.mean[j], axis=1)
-        information = measurement_information(self.sensors.w[type_index],
-                                              self.sensors.lam[type_index], distances)
+        distances = np.linalg.norm(robots[robot_index][:, None, :] - self.mean[None], axis=2)
+        information = measurement_information(self.sensors.w[type_index][:, None],
+                                              self.sensors.lam[type_index][:, None], distances)
         with np.errstate(divide="ignore", over="ignore"):
             variance = 1.0 / information
-        used = np.isfinite(variance)
-        return self.sensors.h[type_index][used], np.diag(variance[used]), used
+        return self.sensors.h[type_index], variance, np.isfinite(variance)
 
     def update(self, gamma: np.ndarray, robots: np.ndarray, measurements) -> bool:
         """Fuse ``measurements[j]`` (stacked y_ij, ordered as :meth:`measurement_model`).
@@ -68,13 +76,23 @@ class TeamKalmanFilter:
         With no working sensor the update is skipped (prediction only); returns whether an
         update happened.
         """
+        h, variance, usable = self.measurement_model(gamma, robots)
+        if h is None:
+            return False
         updated = False
         for j in range(self.n_targets):
-            h, r, used = self.measurement_model(gamma, robots, j)
-            if h is None or not used.any():
+            used = usable[:, j]
+            if not used.any():
                 continue
             self.mean[j], self.cov[j] = kf_update(self.mean[j], self.cov[j],
-                                                  np.asarray(measurements[j])[used], r, h)
+                                                  np.asarray(measurements[j])[used],
+                                                  np.diag(variance[used, j]), h[used])
             self.cov[j] = 0.5 * (self.cov[j] + self.cov[j].T)
             updated = True
         return updated
+
+
+def _frozen(array) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
