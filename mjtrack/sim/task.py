@@ -10,8 +10,9 @@ import numpy as np
 
 from mjtrack.errors import DivergenceError
 from mjtrack.estimation import TeamKalmanFilter
+from mjtrack.model import sym2
 from mjtrack.model.problem import StepProblem
-from mjtrack.model.risk import risk_field
+from mjtrack.model.risk import immunity_from_offsets, offsets, risk_peak
 from mjtrack.model.sensors import measurements
 from mjtrack.paths import scripted_inputs
 from mjtrack.scenario import Scenario
@@ -55,6 +56,9 @@ class TrackingTask:
         self.prior_cov = np.tile(scenario.initial_cov * np.eye(2), (scenario.n_targets, 1, 1))
         self.noise_root = np.linalg.cholesky(
             np.array([t.process_noise for t in scenario.targets]))
+        # φ_j's x-independent pieces (log of its peak, Σ_j⁻¹), for the failures of every step.
+        self.risk_pieces = (np.log(risk_peak(self.team.risk_c, self.team.risk_sigma)),
+                            sym2.inverse(sym2.components(self.team.risk_sigma)))
         self.t = 0
 
     def initialize_episode(self, world: World, streams: RandomStreams) -> None:
@@ -84,7 +88,8 @@ class TrackingTask:
                            measurements(self.gamma, self.team.sensors, robots, targets, noise))
         mean, cov = self.filter.predicted()
         self._check_finite(mean, cov)
-        problem = self.team.problem(robots, self.gamma.copy(), mean, cov, margin=self.delta)
+        # The problem keeps its own read-only copies of Γ, ê⁻ and P⁻.
+        problem = self.team.problem(robots, self.gamma, mean, cov, margin=self.delta)
         return Observation(self.filter.mean.copy(), self.filter.cov.copy(), problem,
                            time.perf_counter() - started)
 
@@ -102,8 +107,9 @@ class TrackingTask:
         shape = (len(robots), len(targets))
         detect = streams.failures.random(shape)
         pick = streams.failures.random(shape)
-        probability = np.minimum(1.0, self.scenario.failure_scale * risk_field(
-            robots, targets, self.team.risk_c, self.team.risk_sigma))
+        # φ_j(x_i) = exp(−π_j(x_i)), as mjtrack.model.risk.risk_field, its pieces made once.
+        phi = np.exp(-immunity_from_offsets(offsets(robots, targets), *self.risk_pieces))
+        probability = np.minimum(1.0, self.scenario.failure_scale * phi)
         events = apply_failures(self.gamma, probability, detect, pick)
         if events:
             self.delta = self.team.sensing_margin(self.gamma)
@@ -111,14 +117,18 @@ class TrackingTask:
         return events
 
     def _check_finite(self, mean: np.ndarray, cov: np.ndarray) -> None:
-        for j in range(len(mean)):
-            if not np.all(np.isfinite(self.filter.mean[j])) or not np.all(np.isfinite(mean[j])):
-                raise DivergenceError(self.t, f"the estimate of target {j + 1}")
-            if not np.all(np.isfinite(cov[j])) or not np.isfinite(np.trace(self.filter.cov[j])):
-                raise DivergenceError(self.t, f"Tr(P_{j + 1})")
+        """The first target, in order, whose posterior or prediction is not finite."""
+        bad_mean = ~(np.isfinite(self.filter.mean).all(axis=1) & np.isfinite(mean).all(axis=1))
+        bad_cov = ~(np.isfinite(cov).all(axis=(1, 2))
+                    & np.isfinite(np.trace(self.filter.cov, axis1=1, axis2=2)))
+        bad = bad_mean | bad_cov
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise DivergenceError(self.t, f"the estimate of target {j + 1}" if bad_mean[j]
+                                  else f"Tr(P_{j + 1})")
 
     def _check_finite_positions(self, robots: np.ndarray, targets: np.ndarray) -> None:
-        if not np.all(np.isfinite(robots)):
+        if not np.isfinite(robots).all():
             raise DivergenceError(self.t, "a robot's position")
-        if not np.all(np.isfinite(targets)):
+        if not np.isfinite(targets).all():
             raise DivergenceError(self.t, "a target's position")
