@@ -8,7 +8,7 @@ evaluates the answer exactly and settles the status the same way for every contr
 
 import abc
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -94,7 +94,7 @@ def inadmissible(problem: StepProblem, x) -> str:
         return f"x is not an array of numbers (got {_kind(x)})"
     if x.shape != problem.robots.shape:
         return f"x has shape {x.shape}, expected {problem.robots.shape}"
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         return "x holds NaN or infinity"
     excess = float(problem.move_excess(x).max())
     if excess > MOVE_TOLERANCE * max(1.0, problem.params.d_m):
@@ -182,8 +182,8 @@ class Controller(abc.ABC):
         iterations = solution.iterations
         if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer):
             raise _Refused(f"iterations must be an integer, got {_kind(iterations)}")
-        flags = replace(solution, solver_error=bool(solution.solver_error),
-                        max_iterations=bool(solution.max_iterations))
+        flags = Solution(x, solver_error=bool(solution.solver_error),
+                         max_iterations=bool(solution.max_iterations))
         try:
             diagnostics = jsonable(dict(solution.diagnostics))
         except (TypeError, ValueError, RecursionError) as exc:
@@ -223,8 +223,7 @@ def _arrays(problem: StepProblem) -> tuple:
 def _snapshot(problem: StepProblem) -> tuple:
     """What a solve must leave as it found it: every field of the problem, by value."""
     team = problem.team
-    return (tuple(None if a is None else (a.shape, a.dtype.str, a.tobytes())
-                  for a in _arrays(problem)),
+    return ([None if a is None else (a.shape, a.dtype.str, a.tobytes()) for a in _arrays(problem)],
             problem.margin, team.params, team.delta, team.risk_aware)
 
 

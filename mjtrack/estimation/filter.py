@@ -81,13 +81,16 @@ class TeamKalmanFilter:
             return False
         updated = False
         for j in range(self.n_targets):
-            used = usable[:, j]
-            if not used.any():
+            used, z = usable[:, j], np.asarray(measurements[j])
+            if used.all():
+                r, h_j = variance[:, j], h
+            elif used.any():
+                z, r, h_j = z[used], variance[used, j], h[used]
+            else:
                 continue
-            self.mean[j], self.cov[j] = kf_update(self.mean[j], self.cov[j],
-                                                  np.asarray(measurements[j])[used],
-                                                  np.diag(variance[used, j]), h[used])
-            self.cov[j] = 0.5 * (self.cov[j] + self.cov[j].T)
+            mean, cov = kf_update(self.mean[j], self.cov[j], z, np.diag(r), h_j)
+            self.mean[j] = mean
+            self.cov[j] = 0.5 * (cov + cov.T)
             updated = True
         return updated
 

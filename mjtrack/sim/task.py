@@ -3,6 +3,7 @@ sensor failures, Γ and Δ. It knows the world only through positions and the te
 its :class:`TeamModel`; every hook takes the world and the run's random streams, the way
 dm_control's tasks take ``(physics, random_state)``."""
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -118,9 +119,11 @@ class TrackingTask:
 
     def _check_finite(self, mean: np.ndarray, cov: np.ndarray) -> None:
         """The first target, in order, whose posterior or prediction is not finite."""
+        trace = np.trace(self.filter.cov, axis1=1, axis2=2)
+        if math.isfinite(sum(float(a.sum()) for a in (self.filter.mean, mean, cov, trace))):
+            return  # a NaN or an infinity anywhere would have made the sum one
         bad_mean = ~(np.isfinite(self.filter.mean).all(axis=1) & np.isfinite(mean).all(axis=1))
-        bad_cov = ~(np.isfinite(cov).all(axis=(1, 2))
-                    & np.isfinite(np.trace(self.filter.cov, axis1=1, axis2=2)))
+        bad_cov = ~(np.isfinite(cov).all(axis=(1, 2)) & np.isfinite(trace))
         bad = bad_mean | bad_cov
         if bad.any():
             j = int(np.argmax(bad))
