@@ -141,3 +141,26 @@ def test_measurement_noise_has_the_model_variance():
     expected = 1.0 / (SENSORS.w[[0, 2]] * np.exp(-SENSORS.lam[[0, 2]] * 5.0))
     assert np.allclose(samples.mean(axis=0), 0.0, atol=4 * np.sqrt(expected / 20000).max())
     assert np.allclose(samples.var(axis=0), expected, rtol=0.05)
+
+
+def test_a_kept_prediction_is_never_stale(rng):
+    """The prediction is kept for the posterior it was made from: after an update, or after
+    the estimate is changed in place or replaced, it is made again from the new posterior."""
+    robots = np.array([[-3.0, -4.0], [3.0, -4.0]])
+    gamma = np.array([[1, 1, 1], [0, 1, 0]], dtype=np.int8)
+    filt = make_filter([[0.0, 0.0], [4.2, 0.4]], [np.eye(2), 2 * np.eye(2)])
+
+    def fresh():
+        other = make_filter(filt.mean, filt.cov)
+        return other.predicted()
+
+    first = filt.predicted()
+    assert not first[0].flags.writeable and not first[1].flags.writeable
+    filt.predict()
+    assert np.array_equal(filt.mean, first[0]) and np.array_equal(filt.cov, first[1])
+    filt.update(gamma, robots, sample(gamma, SENSORS, robots, np.zeros((2, 2)), rng))
+    for change in (lambda: None, lambda: filt.mean.__setitem__((0, 0), 9.0),
+                   lambda: setattr(filt, "cov", 3.0 * filt.cov)):
+        change()
+        for got, expected in zip(filt.predicted(), fresh(), strict=True):
+            assert np.array_equal(got, expected)

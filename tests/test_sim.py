@@ -12,7 +12,7 @@ from mjtrack import scenario as scenarios
 from mjtrack.cli import main
 from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
-from mjtrack.sim.world import World, model_path
+from mjtrack.sim.world import World, compose, model_path
 
 ARRIVAL_TOLERANCE = 5e-3  # metres, after one control period (1.5% of d_m)
 
@@ -40,6 +40,18 @@ def test_world_reaches_planned_points():
         assert np.abs(world.robot_positions() - goal).max() < ARRIVAL_TOLERANCE
         assert np.abs(world.target_positions() - targets).max() < ARRIVAL_TOLERANCE
     assert all(w.number == 0 for w in world.data.warning)
+
+
+def test_worlds_of_one_size_share_no_model():
+    """The compiled model is built once per size, but every world runs its own copy."""
+    a, b = World(2, 1, 0.002), World(2, 1, 0.002)
+    assert a.model is not b.model and a.mjcf == compose(2, 1, 0.002).to_xml()
+    a.model.opt.timestep = 0.01
+    a.model.actuator_gainprm[0, 0] = 1.0
+    fresh = World(2, 1, 0.002)
+    for world in (b, fresh):
+        assert world.model.opt.timestep == 0.002
+        assert world.model.actuator_gainprm[0, 0] == b.model.actuator_gainprm[1, 0] != 1.0
 
 
 def short(name="paper-exp1", **options):

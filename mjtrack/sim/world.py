@@ -93,10 +93,12 @@ class World:
         mujoco.mj_forward(self.model, self.data)
 
     def robot_positions(self) -> np.ndarray:
-        return self.data.qpos[self._robot_q].copy()
+        """The robots' planar positions (N×2), a copy (indexing by an array copies)."""
+        return self.data.qpos[self._robot_q]
 
     def target_positions(self) -> np.ndarray:
-        return self.data.qpos[self._target_q].copy()
+        """The targets' planar positions (M×2), a copy."""
+        return self.data.qpos[self._target_q]
 
     def command(self, robot_velocity: np.ndarray, target_velocity: np.ndarray) -> None:
         self.data.ctrl[self._robot_u] = robot_velocity
