@@ -28,7 +28,7 @@ def compose(n_robots: int, n_targets: int, timestep: float) -> mujoco.MjSpec:
 
 
 @lru_cache(maxsize=16)
-def compiled(n_robots: int, n_targets: int, timestep: float) -> tuple[mujoco.MjModel, str]:
+def _compiled(n_robots: int, n_targets: int, timestep: float) -> tuple[mujoco.MjModel, str]:
     """The compiled model of :func:`compose` and its MJCF, built once per process and size:
     composing and compiling take milliseconds, as long as a short episode's steps. Never
     handed out: each :class:`World` runs its own copy."""
@@ -45,7 +45,7 @@ class World:
     COMMAND_EVERY = 10
 
     def __init__(self, n_robots: int, n_targets: int, timestep: float):
-        model, self.mjcf = compiled(int(n_robots), int(n_targets), float(timestep))
+        model, self.mjcf = _compiled(int(n_robots), int(n_targets), float(timestep))
         self._init(copy.copy(model), n_robots, n_targets)
 
     @classmethod
