@@ -66,7 +66,7 @@ def main() -> None:
         rows.append((path, problem, scp, snopt))
 
     print(f"{len(rows)} step files from {folder}\n")
-    header = (f"{'class':18s} {'files':>5s} {'scp med ms':>10s} {'scp max ms':>10s} "
+    header = (f"{'class':20s} {'files':>5s} {'scp med ms':>10s} {'scp max ms':>10s} "
               f"{'snopt med ms':>12s} {'ratio med':>9s} {'gap max':>9s} {'in target':>9s} "
               f"{'viol max':>9s} {'iters med':>9s} {'QPs med':>7s} {'in OSQP':>8s}  statuses")
     print(header)
@@ -81,7 +81,7 @@ def main() -> None:
                          / max(1.0, abs(r[2].evaluation.objective)) for r in chosen])
         osqp = sum(r[1].diagnostics.get("osqp_time_s", 0.0) for r in chosen)
         statuses = Counter(r[1].status for r in chosen)
-        print(f"{label:18s} {len(chosen):5d} {1e3 * np.median(scp_t):10.2f} "
+        print(f"{label:20s} {len(chosen):5d} {1e3 * np.median(scp_t):10.2f} "
               f"{1e3 * scp_t.max():10.2f} {1e3 * np.median(snopt_t):12.2f} "
               f"{np.median(scp_t / snopt_t):9.3f} {gaps.max():9.1e} "
               f"{np.mean(gaps <= 1e-6):9.0%} "
