@@ -146,3 +146,23 @@ def test_not_json_at_all(tmp_path):
     path.write_text('{"robots": [[NaN, 1]]}')
     with pytest.raises(InputError, match="NaN"):
         StepProblem.load(path)
+
+
+def test_the_teams_kept_sensor_terms_follow_gamma(exp1_step_dict):
+    """The team keeps Γ's Gramian blocks and observability per Γ; a problem with another Γ
+    gets its own, equal to Σ_k (A_jᵀ)^k (Σ_l Γ_il h_lᵀh_l) A_j^k summed by hand, and is
+    observable when that summed over robots is positive definite for every target."""
+    problem = StepProblem.from_dict(exp1_step_dict)
+    h, powers = problem.sensors.h, problem.transition_powers
+    for gamma in ([[1, 1, 1], [1, 1, 1]], [[1, 0, 0], [0, 1, 0]], [[0, 0, 0], [1, 0, 0]]):
+        step = problem.team.problem(problem.robots, np.array(gamma, dtype=float),
+                                    problem.target_mean, problem.target_cov)
+        total = np.zeros((problem.n_targets, 2, 2))
+        for j in range(problem.n_targets):
+            for i in range(problem.n_robots):
+                outer = sum(gamma[i][u] * np.outer(h[u], h[u]) for u in range(len(h)))
+                expected = sum(powers[j, k].T @ outer @ powers[j, k]
+                               for k in range(powers.shape[1]))
+                assert np.allclose(step.gramian_blocks[j, i], expected, atol=1e-12)
+                total[j] += expected
+        assert step.observable == bool(np.all(np.linalg.eigvalsh(total)[:, 0] > 1e-9))

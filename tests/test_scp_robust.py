@@ -209,3 +209,21 @@ def test_subproblem_refuses_data_out_of_range():
     data.rhs_f = np.full_like(data.rhs_f, np.nan)
     layout = sp.Layout(2, 2, problem.has_risk_constraint, pairs)
     assert not sp.OsqpSubproblem(layout).solve(data).ok
+
+
+def test_x0_of_merit_zero_is_answered_without_a_qp():
+    """With every slack 0 and spacing met at x0, x0 is a global optimum (merit ≥ 0 and the
+    tie-break is 0 there): answered without a QP. Spacing broken at x0 keeps the QPs."""
+    data = paper_dict()
+    data["params"]["rho1"] = [1e6, 1e6]
+    data["params"]["rho2"] = 1e6
+    easy = StepProblem.from_dict(data)
+    assert easy.evaluate(easy.robots).objective == 0.0
+    answer = scp_for(easy).plan(easy)
+    assert np.array_equal(answer.x, easy.robots)
+    assert answer.diagnostics["qp_solves"] == 0 and answer.status == "optimal"
+    data["robots"] = [[0.0, -4.0], [0.5, -4.0]]
+    crowded = StepProblem.from_dict(data)
+    answer = scp_for(crowded).plan(crowded)
+    assert answer.diagnostics["qp_solves"] > 0
+    assert crowded.spacing_violation(answer.x) < crowded.spacing_violation(crowded.robots)
