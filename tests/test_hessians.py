@@ -6,7 +6,6 @@ import pytest
 
 from mjtrack.generate import random_problem
 from mjtrack.model import sym2
-from mjtrack.model.tracking import team_tracking_hessian
 
 CASES = 30
 STEP = 1e-5
@@ -49,7 +48,7 @@ def moved(problem, seed):
 @pytest.mark.parametrize("problem", list(instances()))
 def test_tracking_hessian_blocks(problem):
     x = moved(problem, 0)
-    hess_f, _, _ = problem._hessian_blocks(x)
+    hess_f, _, _ = problem.hessian_blocks(problem.linearise(x))
     numeric = jacobian_blocks(lambda y: problem.tracking_error(y, gradient=True)[1], x)
     assert relative_error(sym2.matrix(hess_f), numeric) <= 1e-5
 
@@ -57,7 +56,7 @@ def test_tracking_hessian_blocks(problem):
 @pytest.mark.parametrize("problem", [p for p in instances() if p.has_risk_constraint])
 def test_sog_hessian_blocks(problem):
     x = moved(problem, 1)
-    _, hess_g, _ = problem._hessian_blocks(x)
+    _, hess_g, _ = problem.hessian_blocks(problem.linearise(x))
     assert hess_g is not None
     numeric = jacobian_blocks(lambda y: problem.sog_trace_inverse(y, gradient=True)[1], x)
     assert relative_error(sym2.matrix(hess_g), numeric) <= 1e-5
@@ -72,7 +71,7 @@ def test_enough_instances_with_each_term():
 @pytest.mark.parametrize("problem", list(instances()))
 def test_log_robot_risk_hessian_blocks(problem):
     x = moved(problem, 2)
-    _, _, hess_h = problem._hessian_blocks(x)
+    _, _, hess_h = problem.hessian_blocks(problem.linearise(x))
     assert hess_h is not None
     numeric = jacobian_blocks(lambda y: problem.log_robot_risk(y, gradient=True)[1], x)
     assert relative_error(sym2.matrix(hess_h), numeric) <= 1e-5
@@ -81,10 +80,8 @@ def test_log_robot_risk_hessian_blocks(problem):
 def test_the_cone_floor_caps_only_the_tangential_term():
     problem = next(instances())
     x = problem.target_mean[:1].repeat(problem.n_robots, axis=0) + 1e-4
-    model = problem._model
-    args = (x[:, None, :] - problem.target_mean[None], model["gain"], model["lam"],
-            model["outer"], model["prior"])
-    exact, capped = team_tracking_hessian(*args), team_tracking_hessian(*args, floor=0.5)
+    lin = problem.linearise(x)
+    (exact, _, _), (capped, _, _) = problem.hessian_blocks(lin), problem.hessian_blocks(lin, 0.5)
     radial = np.array([1.0, 1.0]) / np.sqrt(2.0)
     along = np.einsum("a,jnab,b->jn", radial, sym2.matrix(exact), radial)
     assert np.allclose(np.einsum("a,jnab,b->jn", radial, sym2.matrix(capped), radial), along)

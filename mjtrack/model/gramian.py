@@ -162,10 +162,3 @@ def team_sog_trace_inverse(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.nd
     if not gradient:
         return terms.g
     return terms.g, sog_gradient(terms, gram)
-
-
-def team_sog_hessian(d: np.ndarray, log_peak: np.ndarray, sigma_inv: np.ndarray,
-                     gram: np.ndarray) -> np.ndarray:
-    """:func:`sog_hessian` from the offsets, arguments as :func:`sog_terms` (which must give
-    a finite g)."""
-    return sog_hessian(sog_terms(d, log_peak, sigma_inv, gram), gram)

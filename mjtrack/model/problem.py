@@ -509,10 +509,6 @@ class StepProblem:
                 model["sigma_inv"])
         return hess_f, hess_g, hess_log_h
 
-    def _hessian_blocks(self, x: np.ndarray, floor: float = 0.0):
-        """:meth:`hessian_blocks` at x."""
-        return self.hessian_blocks(self.linearise(x), floor)
-
     def move_excess(self, x: np.ndarray) -> np.ndarray:
         """‖x_i − x_i0‖ − d_m per robot (positive where the move limit is broken)."""
         offset = x - self.robots

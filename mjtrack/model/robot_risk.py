@@ -58,16 +58,6 @@ def robot_risk_slack(log_h: np.ndarray, rho3: float, bounded: np.ndarray) -> np.
     return np.maximum(0.0, excess)
 
 
-def log_robot_risk_hessian(points: np.ndarray, centres: np.ndarray, c: np.ndarray,
-                           sigma: np.ndarray, scale: float) -> np.ndarray:
-    """∂²log h_i/∂x_i² (N×3 components): :func:`log_robot_risk_hessian_from_terms` at
-    ``points``."""
-    _, weights = log_robot_risk_terms(immunity(points, centres, c, sigma), scale)
-    v = immunity_gradient(points, centres, sigma)
-    return log_robot_risk_hessian_from_terms(weights, v, log_robot_risk_gradient(weights, v),
-                                             sym2.inverse(sym2.components(sigma)))
-
-
 def log_robot_risk_hessian_from_terms(weights: np.ndarray, v: np.ndarray, grad: np.ndarray,
                                       sigma_inv: np.ndarray) -> np.ndarray:
     """∂²log h_i/∂x_i² (N×3 symmetric components, :mod:`~mjtrack.model.sym2`), the Hessian of

@@ -146,12 +146,3 @@ def tracking_error(
     return team_tracking_error(x[:, None, :] - target_mean[None, :, :], gamma * sensors.w,
                                sensors.lam, sensors.outer_components,
                                sym2.components(prior_information), gradient=gradient)
-
-
-def team_tracking_hessian(offsets: np.ndarray, gain: np.ndarray, lam: np.ndarray,
-                          outer: np.ndarray, prior: np.ndarray, *,
-                          floor: float = 0.0) -> np.ndarray:
-    """:func:`tracking_hessian` from the offsets x_i − ê_j, arguments as
-    :func:`team_tracking_error`."""
-    return tracking_hessian(tracking_terms(offsets, gain, lam, outer, prior), lam, outer,
-                            floor=floor)
