@@ -1,14 +1,16 @@
-"""Ctrl-C across native solvers.
+"""Ctrl-C across native solvers and code that swallows it.
 
 OSQP installs its own process-wide SIGINT handler while it solves; a Ctrl-C that lands then,
-outside its iteration checks, is swallowed and the run goes on as if nothing happened. Two
-measures keep every SIGINT for Python, which raises ``KeyboardInterrupt`` in the main thread:
+outside its iteration checks, is swallowed and the run goes on as if nothing happened.
+filterpy's ``update`` catches every exception around inv(S) with a bare ``except:``, so a
+``KeyboardInterrupt`` raised there is lost too. Two measures keep every SIGINT for Python,
+which raises ``KeyboardInterrupt`` in the main thread:
 
 - native helper threads (BLAS) start with SIGINT blocked (:func:`held`, around importing
   numpy when mjtrack is imported first), so the kernel never hands them the signal;
-- inside :func:`held` the main thread blocks SIGINT too, around each native solve; on leaving,
-  a pending SIGINT reaches Python's handler at once. A solve lasts milliseconds, so Ctrl-C
-  still stops a command within a second.
+- inside :func:`held` the main thread blocks SIGINT too, around each native solve and each
+  filter update; on leaving, a pending SIGINT reaches Python's handler at once. Both last
+  milliseconds, so Ctrl-C still stops a command within a second.
 """
 
 import signal

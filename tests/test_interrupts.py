@@ -8,8 +8,11 @@ import sys
 import threading
 import time
 
+import numpy as np
+import numpy.linalg
 import pytest
 from conftest import ROOT
+from test_filter import SENSORS, hand_update, make_filter, sample
 
 from mjtrack.signals import held
 
@@ -41,6 +44,35 @@ def test_sigint_is_held_within_the_block_and_raised_on_leaving():
             reached.append("end of block")
     assert reached == ["end of block"]
 
+
+
+def test_ctrl_c_inside_filterpys_update_is_raised_after_a_right_update(monkeypatch, rng):
+    """filterpy's update wraps inv(S) in a bare ``except:``: a Ctrl-C landing there used to be
+    lost, and the update went on with K = P Hᵀ ⊘ S (a run of 20,000 steps did not stop)."""
+    robots = np.array([[-3.0, -4.0], [3.0, -4.0]])
+    gamma = np.ones((2, 3), dtype=np.int8)
+    truth = np.array([[0.2, 0.1], [4.0, 0.5]])
+    filt = make_filter([[0.0, 0.0], [4.2, 0.4]], [np.eye(2), 2 * np.eye(2)])
+    filt.predict()
+    prior_mean, prior_cov = filt.mean.copy(), filt.cov.copy()
+    z = sample(gamma, SENSORS, robots, truth, rng)
+    inverse, landed = numpy.linalg.inv, []
+
+    def ctrl_c_inside(matrix):
+        if not landed:
+            landed.append(True)
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            time.sleep(0.01)  # an unblocked SIGINT is raised here, inside filterpy's try
+        return inverse(matrix)
+
+    monkeypatch.setattr(numpy.linalg, "inv", ctrl_c_inside)
+    with pytest.raises(KeyboardInterrupt):
+        filt.update(gamma, robots, z)
+    assert landed
+    for j in range(2):
+        mean, cov = hand_update(prior_mean[j], prior_cov[j], z[j], gamma, robots, SENSORS)
+        assert np.allclose(filt.mean[j], mean, atol=1e-12)
+        assert np.allclose(filt.cov[j], cov, atol=1e-12)
 
 def _start_run(tmp_path):
     """``mjtrack run`` of a long scenario in a child process, returned once it is stepping

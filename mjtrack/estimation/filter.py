@@ -9,6 +9,7 @@ from filterpy.kalman import predict as kf_predict
 from filterpy.kalman import update as kf_update
 
 from mjtrack.model.sensors import SensorCatalogue, measurement_information
+from mjtrack.signals import held
 
 
 class TeamKalmanFilter:
@@ -80,18 +81,22 @@ class TeamKalmanFilter:
         if h is None:
             return False
         updated = False
-        for j in range(self.n_targets):
-            used, z = usable[:, j], np.asarray(measurements[j])
-            if used.all():
-                r, h_j = variance[:, j], h
-            elif used.any():
-                z, r, h_j = z[used], variance[used, j], h[used]
-            else:
-                continue
-            mean, cov = kf_update(self.mean[j], self.cov[j], z, np.diag(r), h_j)
-            self.mean[j] = mean
-            self.cov[j] = 0.5 * (cov + cov.T)
-            updated = True
+        # filterpy's update wraps inv(S) in a bare ``except:`` (meant for a scalar S): a Ctrl-C
+        # landing there would be lost and the update would go on with K = P Hᵀ ⊘ S, element by
+        # element. Held, the Ctrl-C is raised once every target is updated.
+        with held():
+            for j in range(self.n_targets):
+                used, z = usable[:, j], np.asarray(measurements[j])
+                if used.all():
+                    r, h_j = variance[:, j], h
+                elif used.any():
+                    z, r, h_j = z[used], variance[used, j], h[used]
+                else:
+                    continue
+                mean, cov = kf_update(self.mean[j], self.cov[j], z, np.diag(r), h_j)
+                self.mean[j] = mean
+                self.cov[j] = 0.5 * (cov + cov.T)
+                updated = True
         return updated
 
 
