@@ -439,7 +439,10 @@ class CvxpySubproblem:
             values["grad_h"][i, 2 * i: 2 * i + 2] = data.grad_log_h[i]
         for name, value in values.items():
             self.par[name].value = value
-        self.problem.solve(solver=self.solver)
+        # cvxpy's warm start would keep Clarabel's solver and update its data; an update whose
+        # sparsity differs (a robot that lost its last sensor) fails, and so would every solve
+        # after it: each QP gets a solver of its own.
+        self.problem.solve(solver=self.solver, warm_start=False)
         ok = self.problem.status in ("optimal", "optimal_inaccurate")
         constraints = self.problem.constraints
         duals = np.maximum(0.0, constraints[1].dual_value) if ok else np.zeros(L.n)

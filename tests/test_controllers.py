@@ -130,6 +130,22 @@ def test_in_place_osqp_matches_a_plain_cvxpy_solve():
         assert np.allclose(in_place.dx, reference.dx, atol=1e-5)
 
 
+
+def test_the_cvxpy_reference_answers_a_problem_alike_alone_and_after_another():
+    """cvxpy's warm start reused Clarabel's solver of the previous QP; once a robot lost its
+    last sensor (zero rows) the update failed, and every later step of the episode with it."""
+    for seed in range(3):
+        first = random_problem(np.random.default_rng(seed), 2, 2)
+        gamma = np.array(first.gamma)
+        gamma[1] = 0
+        second = first.team.problem(first.robots, gamma, first.target_mean, first.target_cov)
+        alone = SCPController(2, 2, backend="cvxpy").plan(second)
+        controller = SCPController(2, 2, backend="cvxpy")
+        controller.plan(first)
+        after = controller.plan(second)
+        assert alone.status == after.status == "optimal", after.error
+        assert np.array_equal(alone.x, after.x)
+
 @pytest.mark.skipif(not HAVE_DRAKE, reason="pydrake not installed")
 def test_scp_against_snopt_on_generated_files():
     rng = np.random.default_rng(31)
