@@ -29,6 +29,11 @@ LARGEST_COORDINATE = 1e12
 """Beyond this, positions and distances lose the precision the program needs (a 0.33 m move
 at 1e16 m is below one ulp): such a problem gets x0 and ``solver_error``."""
 
+COUNTERS = ("osqp_time_s", "admm_iterations", "tight_admm_iterations")
+"""What the OSQP subproblem counts (time inside OSQP, ADMM iterations, those of them in
+solves run to the tight tolerance), reported per step in the diagnostics; 0 for the cvxpy
+reference."""
+
 
 class SCPController(Controller):
     """Sequential convex programming with OSQP updated in place (``backend="osqp"``) or the
@@ -287,9 +292,11 @@ class SCPController(Controller):
             # Slacks, spacing violation and tie-break all 0: x0 is a global optimum.
             x = hold_position(problem)
             return x, Solution(x=x, diagnostics={"qp_solves": 0, "osqp_time_s": 0.0,
+                                                 "admm_iterations": 0,
+                                                 "tight_admm_iterations": 0,
                                                  "screened_pairs": int(len(pairs))})
         qp = self._subproblem(problem, pairs)
-        osqp_before = getattr(qp, "osqp_time_s", 0.0)
+        before = {name: getattr(qp, name, 0) for name in COUNTERS}
         x, merit, lin = self._start(problem, reach, nu, lin, merit)
         if not np.isfinite(merit):
             return hold_position(problem), Solution(
@@ -386,7 +393,7 @@ class SCPController(Controller):
             x=x, iterations=iterations, solver_error=solver_error,
             max_iterations=(stalled or not converged) and not solver_error,
             diagnostics={"qp_solves": qp_solves,
-                         "osqp_time_s": getattr(qp, "osqp_time_s", 0.0) - osqp_before,
+                         **{name: getattr(qp, name, 0) - before[name] for name in COUNTERS},
                          "screened_pairs": int(len(pairs))})
 
 

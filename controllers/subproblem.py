@@ -118,6 +118,8 @@ class OsqpSubproblem:
         self.solver = None
         self._scaled = True
         self.osqp_time_s = 0.0
+        self.admm_iterations = 0
+        self.tight_admm_iterations = 0
 
     def reset(self) -> None:
         self.solver = None
@@ -289,6 +291,9 @@ class OsqpSubproblem:
             self.solver.update_settings(settings)
         self.solver.solve()
         info, solution = self.solver.info, self.solver.solution
+        self.admm_iterations += info.iter
+        if settings is self._tight:
+            self.tight_admm_iterations += info.iter
         return _Result(info.status, info.status_polish, info.run_time, solution.x, solution.y)
 
     def _answer(self, result) -> QPSolution:

@@ -227,3 +227,24 @@ def test_x0_of_merit_zero_is_answered_without_a_qp():
     answer = scp_for(crowded).plan(crowded)
     assert answer.diagnostics["qp_solves"] > 0
     assert crowded.spacing_violation(answer.x) < crowded.spacing_violation(crowded.robots)
+
+
+def test_the_admm_counts_of_a_step_are_that_steps_own(monkeypatch):
+    """The subproblem's counters run on across steps; each step reports its own share."""
+    runs = []
+    original = sp.OsqpSubproblem._run
+
+    def counted(self, settings):
+        result = original(self, settings)
+        runs[-1].append((self.solver.info.iter, settings is self._tight))
+        return result
+
+    monkeypatch.setattr(sp.OsqpSubproblem, "_run", counted)
+    problems = [StepProblem.load(path) for path in EPISODE_STEPS[:5]]
+    controller = scp_for(problems[0])
+    for problem in problems:
+        runs.append([])
+        answer = controller.plan(problem)
+        assert answer.diagnostics["admm_iterations"] == sum(i for i, _ in runs[-1])
+        assert answer.diagnostics["tight_admm_iterations"] == sum(i for i, t in runs[-1] if t)
+    assert sum(len(step) for step in runs) > 0
