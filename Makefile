@@ -40,6 +40,7 @@ clean:
 bench: setup
 	$(PYTHON) benchmarks/controllers.py
 	$(PYTHON) benchmarks/simulation.py paper-exp2
+	$(PYTHON) benchmarks/qp_accuracy.py
 	$(PYTHON) benchmarks/render.py paper-exp1
 	$(PYTHON) benchmarks/ensemble.py paper-exp2
 
