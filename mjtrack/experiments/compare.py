@@ -153,12 +153,25 @@ class Comparison:
         started = time.perf_counter()
         result = {}
         for name in self.scenarios:
-            ensemble = self.ensembles[name] = self._ensemble(name)
-            result[name] = {arm.name: compare_arm(ensemble, arm.name) for arm in self.arms}
-            figures.ensemble_bands(ensemble, self.out / f"{name}-bands.png")
-            if self.video:
-                self._video(name, ensemble)
+            try:
+                self._scenario(name, result)
+            except KeyboardInterrupt:
+                if result:  # Ctrl-C keeps the scenarios finished before it
+                    self._write(result, started, interrupted=name)
+                raise
+        self._write(result, started, interrupted=None)
+        return result
+
+    def _scenario(self, name: str, result: dict) -> None:
+        ensemble = self.ensembles[name] = self._ensemble(name)
+        result[name] = {arm.name: compare_arm(ensemble, arm.name) for arm in self.arms}
+        figures.ensemble_bands(ensemble, self.out / f"{name}-bands.png")
+        if self.video:
+            self._video(name, ensemble)
+
+    def _write(self, result: dict, started: float, interrupted: str | None) -> None:
         result["meta"] = {
+            "interrupted": interrupted,
             "scenarios": {name: {"steps": sc.steps, "ensemble_seed": sc.seed,
                                  "run_seeds": [run_seed(sc.seed, k) for k in range(self.seeds)]}
                           for name, sc in self.scenarios.items()},
@@ -170,7 +183,6 @@ class Comparison:
             **provenance(),
         }
         (self.out / "compare.json").write_text(textio.dumps(result, indent=1) + "\n")
-        return result
 
 
 def table(name: str, arms: dict[str, dict]) -> str:

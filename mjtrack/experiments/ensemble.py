@@ -99,6 +99,9 @@ def run_task(task: Task) -> Run:
     sc = task.arm.scenario(task.scenario).with_options(seed=task.seed)
     controller = controllers.create(task.arm.controller, sc.n_robots, sc.n_targets)
     log = run_episode(sc, controller, task.arm.controller)
+    if log.interrupted:
+        # a run cut short by Ctrl-C is no run of the ensemble: the Ctrl-C stops the ensemble
+        raise KeyboardInterrupt
     series = run_series(log)
     return Run(task.arm.name, task.index, task.seed, series, run_figures(series),
                log.solve_time.copy(), log if task.keep_log else None)
@@ -184,7 +187,18 @@ class _LocalPool:
 
     as_completed = staticmethod(futures_completed)
 
-    def close(self):
+    def close(self, finished: bool = True):
+        """Shut the pool down; unless the ensemble ``finished``, stop the workers first, since
+        shutting down waits for the runs in progress (whole episodes) and for the runs the
+        workers have already taken from the queue."""
+        if not finished:
+            # ProcessPoolExecutor offers no way to stop its workers before Python 3.14
+            stop = getattr(self.pool, "terminate_workers", None)
+            if stop is not None:
+                stop()
+            else:
+                for process in list((self.pool._processes or {}).values()):
+                    process.terminate()
         self.pool.shutdown(cancel_futures=True)
 
 
@@ -211,7 +225,7 @@ class _DaskCluster:
     def as_completed(self, futures):
         return self.distributed.as_completed(futures)
 
-    def close(self):
+    def close(self, finished: bool = True):
         self.client.close()
 
 
@@ -255,6 +269,7 @@ def run_ensemble(scenario: Scenario, arms: Sequence[Arm], seeds: int, *,
             record(task, outcome)
     else:
         executor = _DaskCluster(dask) if dask is not None else _LocalPool(workers)
+        finished = False
         try:
             pending = {executor.submit(task): task for task in tasks}
             for future in executor.as_completed(list(pending)):
@@ -263,8 +278,9 @@ def run_ensemble(scenario: Scenario, arms: Sequence[Arm], seeds: int, *,
                 except Exception as error:  # noqa: BLE001 - reported, the others go on
                     outcome = error
                 record(pending[future], outcome)
+            finished = True
         finally:
-            executor.close()
+            executor.close(finished)
     for runs in result.runs.values():
         runs.sort(key=lambda run: run.index)
     result.failures.sort(key=lambda failure: (failure.arm, failure.index))

@@ -177,9 +177,20 @@ class Reproduction:
                                            f"{[*EXPERIMENTS, 'all']}")
         self.out.mkdir(parents=True, exist_ok=True)
         started = time.perf_counter()
-        summary = {name: getattr(self, name)() for name in chosen}
+        summary = {}
+        for name in chosen:
+            try:
+                summary[name] = getattr(self, name)()
+            except KeyboardInterrupt:
+                if summary:  # Ctrl-C keeps the experiments finished before it
+                    self._write(summary, chosen, started, interrupted=name)
+                raise
+        self._write(summary, chosen, started, interrupted=None)
+        return summary
+
+    def _write(self, summary: dict, chosen: list, started: float, interrupted) -> None:
         summary["meta"] = {
-            "experiments": chosen,
+            "experiments": chosen, "interrupted": interrupted,
             "seeds": {name: DEFAULT_SEEDS[name] if self.seeds is None else self.seeds
                       for name in chosen},
             "steps": self.steps, "tradeoff_deltas": list(self.deltas), "rho3": self.rho3,
@@ -189,4 +200,3 @@ class Reproduction:
             **provenance(),
         }
         (self.out / "summary.json").write_text(textio.dumps(summary, indent=1) + "\n")
-        return summary
