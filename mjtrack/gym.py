@@ -12,7 +12,8 @@ Registered on import as ``mjtrack/Tracking-v0``::
   ``delta`` the sensing margin Δ (1), ``robots`` the robots' positions x (N×2).
 - Action: each robot's displacement as a fraction of the move limit, in [−1, 1]^(N×2); a
   displacement longer than 1 is shortened onto the unit disc, so x_i = x_i0 + d_m·a_i always
-  keeps ‖x_i − x_i0‖ ≤ d_m (MODEL.md §8).
+  keeps ‖x_i − x_i0‖ ≤ d_m (MODEL.md §8). An action of another shape, or holding NaN, is
+  refused (:class:`mjtrack.errors.InputError` naming ``action``).
 - Reward: −Σ_j Tr P_j(x), the tracking error the team gets by measuring from the x it moved
   to (MODEL.md §4, f_j), minus ``failure_penalty`` for every sensor lost in the step.
 - Termination: every sensor of the team is lost (nothing left to track with). Truncation: the
@@ -30,6 +31,8 @@ import numpy as np
 from gymnasium import spaces
 
 from mjtrack import scenario as scenarios
+from mjtrack import validation as v
+from mjtrack.errors import InputError
 from mjtrack.scenario import Scenario
 from mjtrack.sim.environment import Environment
 
@@ -43,7 +46,7 @@ class TrackingEnv(gymnasium.Env):
 
     def __init__(self, scenario: str | Scenario = "paper-exp1", failure_penalty: float = 10.0):
         self.scenario = scenario if isinstance(scenario, Scenario) else scenarios.load(scenario)
-        self.failure_penalty = float(failure_penalty)
+        self.failure_penalty = v.number(failure_penalty, "failure_penalty", nonnegative=True)
         self.loop = Environment(self.scenario)
         n, m = self.scenario.n_robots, self.scenario.n_targets
         u = len(self.scenario.sensors)
@@ -75,8 +78,7 @@ class TrackingEnv(gymnasium.Env):
         if self._observation is None:
             raise RuntimeError("call reset() before step(), and again after the episode ends")
         problem = self._observation.problem
-        displacement = np.clip(np.asarray(action, dtype=float).reshape(problem.robots.shape),
-                               -1.0, 1.0)
+        displacement = np.clip(_action(action, problem.robots.shape), -1.0, 1.0)
         length = np.linalg.norm(displacement, axis=1, keepdims=True)
         displacement = displacement / np.maximum(length, 1.0)
         x = problem.robots + problem.params.d_m * displacement
@@ -104,6 +106,25 @@ class TrackingEnv(gymnasium.Env):
                 "gamma": np.array(gamma, dtype=np.int8),
                 "delta": np.array([delta], dtype=np.float64),
                 "robots": np.array(robots, dtype=np.float64)}
+
+
+def _action(action, shape) -> np.ndarray:
+    """The action as an N×2 array of numbers (±∞ allowed: it is clipped); NaN has no place
+    on the unit disc, and would reach MuJoCo as a NaN command, which resets its world."""
+    array = None
+    if action is not None and not isinstance(action, str | bytes):
+        try:
+            array = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            pass
+    if array is None:
+        raise InputError("action", f"must be an array of numbers of shape {shape}, got "
+                                   f"{type(action).__name__}")
+    if array.shape != shape:
+        raise InputError("action", f"must have shape {shape} (robots × 2), got {array.shape}")
+    if np.isnan(array).any():
+        raise InputError("action", "holds NaN")
+    return array
 
 
 if ENV_ID not in gymnasium.registry:

@@ -93,3 +93,34 @@ def test_a_diverging_filter_raises_rather_than_returning_a_stale_observation():
         for _ in range(150):
             env.step(np.zeros((2, 2)))
     assert env.problem is None
+
+
+@pytest.mark.parametrize("action, needle", [
+    (np.full((2, 2), np.nan), "NaN"),
+    (np.zeros(3), "shape"),
+    (np.zeros((2, 3)), "shape"),
+    ("left", "numbers"),
+    (None, "numbers"),
+])
+def test_an_action_outside_the_space_is_refused_naming_it(action, needle):
+    """A NaN action used to reach MuJoCo as a NaN command: MuJoCo reset the whole world
+    (targets included) and the step answered a NaN reward, silently."""
+    from mjtrack.errors import InputError
+
+    env = gymnasium.make("mjtrack/Tracking-v0", scenario=short()).unwrapped
+    env.reset(seed=2)
+    before = env.loop.world.target_positions().copy()
+    with pytest.raises(InputError, match=needle) as refused:
+        env.step(action)
+    assert refused.value.field == "action"
+    assert np.array_equal(env.loop.world.target_positions(), before)
+    _, reward, *_ = env.step(np.zeros((2, 2)))
+    assert np.isfinite(reward)
+
+
+@pytest.mark.parametrize("penalty", [float("nan"), float("inf"), -1.0, "x"])
+def test_a_failure_penalty_that_is_not_a_number_ge_0_is_refused(penalty):
+    from mjtrack.errors import InputError
+
+    with pytest.raises(InputError, match="failure_penalty"):
+        gymnasium.make("mjtrack/Tracking-v0", scenario=short(), failure_penalty=penalty)

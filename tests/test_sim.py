@@ -259,3 +259,25 @@ def test_a_run_that_diverges_stops_at_the_first_non_finite_state_and_keeps_the_s
     assert 0 < error.step < 150 and "not finite" in str(error)
     assert error.log is not None and error.log.steps == error.step
     assert np.all(np.isfinite(error.log.covariance)) and np.all(np.isfinite(error.log.estimate))
+
+
+@pytest.mark.parametrize("change, needle", [
+    (lambda x: np.full_like(x, np.nan), "NaN"),
+    (lambda x: x + 1e300, "move limit"),
+    (lambda x: x + [1.0, 0.0], "move limit"),
+    (lambda x: x[:1], "shape"),
+])
+def test_the_environment_refuses_an_x_a_step_cannot_take(change, needle):
+    """A script's NaN or far-off x used to reach MuJoCo as a NaN or huge command: MuJoCo
+    reset its whole state (targets back at their start) and the episode went on from there."""
+    from mjtrack.errors import InputError
+    from mjtrack.sim.environment import Environment
+
+    env = Environment(short(steps=4))
+    problem = env.reset()
+    targets = env.world.target_positions().copy()
+    with pytest.raises(InputError, match=needle) as refused:
+        env.step(change(problem.robots.copy()))
+    assert refused.value.field == "x"
+    assert np.array_equal(env.world.target_positions(), targets) and env.task.t == 0
+    assert env.step(problem.robots).next is not None

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjtrack.errors import DivergenceError
+from mjtrack.controllers.base import inadmissible
+from mjtrack.errors import DivergenceError, InputError
 from mjtrack.model.problem import StepProblem
 from mjtrack.scenario import Scenario
 from mjtrack.sim.log import LogHeader, State
@@ -62,9 +63,17 @@ class Environment:
 
     def step(self, x: np.ndarray) -> Transition:
         """MODEL.md §10 steps 3–5 (drive to x while the targets move, failures, Δ), then
-        step 1 of the next control step (the filter)."""
+        step 1 of the next control step (the filter). An x that is not N×2, finite and within
+        d_m of x0 is refused (InputError ``x``) before anything moves."""
         if self.observation is None:
             raise RuntimeError("reset() the environment before step(), and not after the end")
+        # MuJoCo answers a non-finite or huge command by resetting its whole state (the
+        # targets back at their start), so the episode would go on from there
+        problem = self.observation.problem
+        refused = inadmissible(problem, x)
+        if refused:
+            raise InputError("x", f"{refused.removeprefix('x ')} (N×2 positions within d_m "
+                                  f"of x0, MODEL.md §8)")
         started = time.perf_counter()
         goals = self.task.target_goals(self.world, self.streams)
         motion_time, motion = self.world.drive(np.asarray(x, dtype=float), goals,
