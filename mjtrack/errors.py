@@ -14,6 +14,11 @@ class InputError(ValueError):
         self.problem = problem
         super().__init__(f"{field}: {problem}" if field else problem)
 
+    def __reduce__(self):
+        # pickled as its arguments (Exception's default, the message alone, cannot be
+        # unpickled): raised in a worker process, it must reach the parent as itself
+        return type(self), (self.field, self.problem)
+
 
 class DivergenceError(RuntimeError):
     """A run stopped at the first non-finite state: ``step`` is the control step, ``quantity``
@@ -25,6 +30,10 @@ class DivergenceError(RuntimeError):
         self.quantity = quantity
         self.log = log
         super().__init__(f"the run diverged at step {step}: {quantity} is not finite")
+
+    def __reduce__(self):
+        # as InputError's; the log stays in the process that ran the episode
+        return type(self), (self.step, self.quantity)
 
 
 class RenderBackendError(RuntimeError):

@@ -10,7 +10,7 @@ import pytest
 from mjtrack.controllers import Controller, HoldController
 
 from mjtrack import scenario as scenarios
-from mjtrack.errors import InputError
+from mjtrack.errors import DivergenceError, InputError
 from mjtrack.experiments import Arm, run_ensemble, run_seed
 from mjtrack.experiments.reproduce import ARM_FIELDS, Reproduction
 from mjtrack.sim.log import EpisodeLog
@@ -269,3 +269,29 @@ def test_cli_reproduce_prints_the_headline_figures(tmp_path, capsys):
     arm = summary["exp2"]["no-risk"]
     assert f"exp2 no-risk   : 2 runs, failures {arm['failures']['mean']:.3g}" in out
     assert set(summary) == {"exp2", "meta"}
+
+
+def test_a_run_that_diverges_in_the_pool_is_reported_as_itself():
+    """DivergenceError and InputError could not be unpickled (their __init__ takes two
+    arguments): the first one raised in a worker broke the pool, and every run after it
+    failed with BrokenProcessPool."""
+    from dataclasses import replace
+
+    sc = tiny().with_options(steps=150)
+    exploding = replace(sc, targets=tuple(replace(t, transition=1e3 * np.eye(2))
+                                          for t in sc.targets))
+    ensemble = run_ensemble(exploding, [Arm.of("held", controller="hold")], 3, workers=2)
+    assert [f.index for f in ensemble.failures] == [0, 1, 2]
+    assert all(f.error.startswith("DivergenceError: the run diverged at step")
+               for f in ensemble.failures), ensemble.failures
+
+
+@pytest.mark.parametrize("error", [InputError("targets.cov[1]", "is not symmetric"),
+                                   DivergenceError(7, "Tr(P_1)", log="a log")])
+def test_errors_cross_process_boundaries_as_they_are(error):
+    import pickle
+
+    copy = pickle.loads(pickle.dumps(error))
+    assert type(copy) is type(error) and str(copy) == str(error)
+    fields = ("field", "problem") if isinstance(error, InputError) else ("step", "quantity")
+    assert [getattr(copy, name) for name in fields] == [getattr(error, name) for name in fields]
