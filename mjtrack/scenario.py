@@ -157,21 +157,29 @@ class Scenario:
         entries are."""
         program = self.program
         if robot_risk is not None:
-            rho3 = v.number(robot_risk, "robot_risk", positive=True)
+            rho3 = _option(robot_risk, "robot_risk", positive=True)
             program = replace(program, parameters=replace(program.parameters, rho3=rho3))
         if risk_aware is not None:
             program = replace(program, risk_aware=v.boolean(risk_aware, "risk_aware"))
         if delta is not None:
-            program = replace(program, delta=v.number(delta, "delta", positive=True))
+            program = replace(program, delta=_option(delta, "delta", positive=True))
         scenario = replace(
             self, program=program,
             seed=self.seed if seed is None else v.integer(seed, "seed", minimum=0),
             steps=self.steps if steps is None else v.integer(steps, "steps", minimum=1),
             failure_scale=(self.failure_scale if failure_scale is None
-                           else v.number(failure_scale, "failure_scale", nonnegative=True)))
+                           else _option(failure_scale, "failure_scale", nonnegative=True)))
         if scenario.steps != self.steps:
             _check_geometry(scenario)
         return scenario
+
+
+def _option(value, field: str, **sign) -> float:
+    """A run option's number, within the limit a scenario or step file's numbers keep, so
+    that a run's dumped step files load."""
+    number = v.number(value, field, **sign)
+    limits.check_magnitudes(number, field)
+    return number
 
 
 def _plain(value):

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import yaml
 from conftest import set_path
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mjtrack import scenario as scenarios
 from mjtrack.errors import InputError
@@ -117,3 +119,25 @@ def test_waypoint_and_random_walk_paths():
     steps = scripted_inputs(walk, 5000, np.random.default_rng(3))
     assert steps.std() == pytest.approx(0.1, rel=0.05)
     assert np.array_equal(steps, scripted_inputs(walk, 5000, np.random.default_rng(3)))
+
+
+@settings(max_examples=60, deadline=None, database=None)
+@given(option=st.sampled_from(["robot_risk", "delta", "failure_scale"]),
+       value=st.floats(min_value=1e-12, max_value=1e300))
+def test_run_options_accepted_give_step_files_the_step_format_accepts(option, value,
+                                                                      tmp_path_factory):
+    """``--robot-risk 1e300`` used to be taken by a run whose ``--dump-step`` file
+    ``solve-step`` then refused (params.rho3 beyond the limit of 1e9)."""
+    from mjtrack.model.problem import StepProblem
+
+    exp1 = scenarios.load("paper-exp1")
+    try:
+        sc = exp1.with_options(**{option: value})
+    except InputError as error:
+        assert error.field == option and "limit" in error.problem
+        return
+    problem = sc.team_model().problem(sc.robot_starts(), sc.gamma_deploy(), sc.target_starts(),
+                                      np.tile(sc.initial_cov * np.eye(2), (2, 1, 1)))
+    path = tmp_path_factory.mktemp("dump") / "step.json"
+    problem.save(path)
+    StepProblem.load(path)

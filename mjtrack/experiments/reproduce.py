@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 import mjtrack
+from mjtrack import limits, textio
 from mjtrack import scenario as scenarios
-from mjtrack import textio
 from mjtrack.errors import InputError
 from mjtrack.experiments import figures
 from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported
@@ -96,9 +96,11 @@ class Reproduction:
         self.deltas = tuple(deltas) if deltas else TRADEOFF_DELTAS
         if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
             raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
+        limits.check_magnitudes(list(self.deltas), "deltas")
         rho3 = DEFAULT_RHO3 if rho3 is None else rho3
         if not (isinstance(rho3, int | float) and np.isfinite(rho3) and rho3 > 0):
             raise InputError("rho3", f"must be a positive number, got {rho3!r}")
+        limits.check_magnitudes(rho3, "rho3")
         self.rho3 = rho3
         self.arms = paper_arms(rho3)
         check_options(30, video_size, 0, 1.0, len(self.arms))
