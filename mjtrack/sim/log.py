@@ -11,9 +11,11 @@ import mujoco
 import numpy as np
 
 from mjtrack import textio
+from mjtrack import validation as v
 from mjtrack.errors import InputError
 from mjtrack.model.problem import StepProblem, TeamModel, read_json
 from mjtrack.sim.metrics import episode_summary
+from mjtrack.sim.world import STATE_SPEC
 
 LOG_FORMAT = "mjtrack-episode/2"
 
@@ -215,16 +217,22 @@ class EpisodeLog:
         try:
             header = LogHeader(
                 scenario=str(meta["scenario"]), controller=str(meta["controller"]),
-                seed=int(meta["seed"]), risk_aware=bool(meta["risk_aware"]), team=team,
+                seed=v.integer(meta["seed"], "seed", minimum=0),
+                risk_aware=bool(meta["risk_aware"]), team=team,
                 team_document=meta["team"], config=meta["config"], mjcf=str(meta["mjcf"]),
-                control_period=float(meta["control_period"]),
-                timestep=float(meta["timestep"]))
+                control_period=v.number(meta["control_period"], "control_period",
+                                        positive=True),
+                timestep=v.number(meta["timestep"], "timestep", positive=True))
+        except InputError as error:
+            raise InputError(str(folder / "meta.json"), f"{error}: the header is corrupt"
+                             ) from None
         except (TypeError, ValueError) as error:
             raise InputError(str(folder / "meta.json"), f"holds a malformed header ({error})"
                              ) from None
-        _check_mjcf(header.mjcf, folder / "meta.json")
+        model = _check_mjcf(header.mjcf, folder / "meta.json")
         log = cls(header=header, interrupted=bool(meta["interrupted"]), **arrays)
         _check_shapes(log, folder / "episode.npz")
+        _check_values(log, model, folder / "episode.npz")
         return log
 
 
@@ -262,10 +270,10 @@ def _read_arrays(path: Path) -> dict:
         raise InputError(str(path), f"cannot be read as an episode log ({error})") from None
 
 
-def _check_mjcf(mjcf: str, path: Path) -> None:
+def _check_mjcf(mjcf: str, path: Path) -> mujoco.MjModel:
     """The logged model must compile: a replay runs it, not today's model files."""
     try:
-        mujoco.MjModel.from_xml_string(mjcf)
+        return mujoco.MjModel.from_xml_string(mjcf)
     except (ValueError, mujoco.FatalError) as error:
         reason = str(error).strip().splitlines()[0] if str(error).strip() else "it is empty"
         raise InputError(str(path), f"its mjcf does not compile ({reason})") from None
@@ -291,3 +299,41 @@ def _check_shapes(log: EpisodeLog, path: Path) -> None:
     if len(log.motion) != len(log.motion_time) or not len(log.motion):
         raise InputError(str(path), "the motion does not match its times: the log is corrupt")
 
+
+
+TEXT_ARRAYS = ("status", "error")
+COUNT_ARRAYS = ("gamma", "failures")
+FINITE_ARRAYS = ("robots", "targets", "states", "motion", "motion_time", "estimate",
+                 "covariance")
+"""What a replay draws or restores; the other series may hold NaN (a failed step's solve
+time, no warm start) or infinity (Tr(O⁻¹) of a team that cannot observe)."""
+
+
+def _check_values(log: EpisodeLog, model: mujoco.MjModel, path: Path) -> None:
+    """Kinds, finiteness and ranges of what :meth:`EpisodeLog.save` writes, so that an
+    altered log is refused here rather than failing (or drawing NaN) in a replay."""
+    for name in ARRAYS:
+        kind = getattr(log, name).dtype.kind
+        wanted = "U" if name in TEXT_ARRAYS else "iu" if name in COUNT_ARRAYS else "fiu"
+        if kind not in wanted:
+            raise InputError(str(path), f"{name} holds {getattr(log, name).dtype} values, "
+                                        f"not {'text' if wanted == 'U' else 'numbers'}: the "
+                                        "log is corrupt")
+    for name in FINITE_ARRAYS:
+        if not np.isfinite(getattr(log, name)).all():
+            raise InputError(str(path), f"{name} holds NaN or infinity: the log is corrupt")
+    widths = {"states": mujoco.mj_stateSize(model, STATE_SPEC), "motion": model.nq}
+    for name, width in widths.items():
+        if getattr(log, name).shape[1] != width:
+            raise InputError(str(path), f"{name} has {getattr(log, name).shape[1]} columns, "
+                                        f"the logged model's state {width}: the log is corrupt")
+    if np.any(np.diff(log.motion_time) < 0):
+        raise InputError(str(path), "motion_time goes back in time: the log is corrupt")
+    if not np.isin(log.gamma, (0, 1)).all():
+        raise InputError(str(path), "gamma holds values other than 0 and 1: the log is corrupt")
+    team = log.team
+    bounds = np.array([log.steps, team.n_robots, team.sensors.count, team.n_targets])
+    if len(log.failures) and not ((log.failures >= 0) & (log.failures < bounds)).all():
+        raise InputError(str(path), "failures holds a (step, robot, sensor type, target) "
+                                    f"outside the episode's 0..{(bounds - 1).tolist()}: the "
+                                    "log is corrupt")

@@ -36,6 +36,9 @@ def _compiled(n_robots: int, n_targets: int, timestep: float) -> tuple[mujoco.Mj
     return spec.compile(), spec.to_xml()
 
 
+STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+"""What a logged physics state holds (MuJoCo's integration state)."""
+
 class World:
     """Positions and velocity commands of the robots and targets, by index, over MuJoCo.
 
@@ -71,7 +74,7 @@ class World:
         self._body_q = np.concatenate([self._robot_q, self._target_q])
         self._body_v = np.concatenate([self._robot_v, self._target_v])
         self._body_u = np.concatenate([self._robot_u, self._target_u])
-        self.state_spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self.state_spec = STATE_SPEC
         self.state_size = mujoco.mj_stateSize(self.model, self.state_spec)
 
     def _addresses(self, kind, count, field):
