@@ -357,3 +357,14 @@ def test_replay_compiles_the_logged_mjcf_not_todays_model_files(log):
         option, '<option timestep="0.004" integrator="implicitfast">')))
     assert Replay(edited, FPS, 1.0, 0).world.model.opt.timestep == 0.004
     assert Replay(log, FPS, 1.0, 0).world.model.opt.timestep == 0.002
+
+
+def test_a_caption_of_several_lines_is_drawn_as_one():
+    """A --labels caption (or a scenario's name) with a newline stopped the render with
+    Pillow's "can't measure length of multiline text" (exit 1)."""
+    from mjtrack.render.overlay import draw_panel
+
+    frame = np.full((96, 160, 3), 200, dtype=np.uint8)
+    drawn = draw_panel(frame, ["risk\naware\t\x00·"], legend=True)
+    assert np.array_equal(drawn, draw_panel(frame, ["risk aware  ·"], legend=True))
+    assert not np.array_equal(drawn, frame)

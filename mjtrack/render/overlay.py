@@ -2,6 +2,7 @@
 extra geoms added to the scene each frame (never to the model); the text panel and the
 legend are drawn onto the rendered frame."""
 
+import unicodedata
 from pathlib import Path
 
 import matplotlib
@@ -121,9 +122,16 @@ LEGEND = (("robots", (25, 25, 25)), ("targets", (215, 25, 25)),
           ("sensor lost", (255, 140, 0)))
 
 
+def _one_line(text: str) -> str:
+    """``text`` with every control or format character (a newline in a label or a scenario's
+    name, a tab, NUL) as a space: Pillow cannot measure text of several lines."""
+    return "".join(" " if unicodedata.category(ch)[0] == "C" else ch for ch in text)
+
+
 def draw_panel(frame: np.ndarray, lines: list[str], legend: bool) -> np.ndarray:
     """The frame with ``lines`` of text top left and, when asked, the colour legend bottom
     left, each on a translucent white box."""
+    lines = [_one_line(line) for line in lines]
     image = Image.fromarray(frame)
     draw = ImageDraw.Draw(image, "RGBA")
     size = max(11, frame.shape[0] // 40)
