@@ -5,6 +5,7 @@ A scenario is named (``paper-exp1``: a bundled file) or given by path. See READM
 format; every error names the field it is about.
 """
 
+import os
 from dataclasses import asdict, dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -206,6 +207,9 @@ def bundled_names() -> list[str]:
 
 def resolve(name_or_path) -> Path:
     """A bundled scenario's name, or a path to a scenario file."""
+    if not isinstance(name_or_path, str | os.PathLike) or not str(name_or_path).strip():
+        raise InputError("scenario", f"expected a bundled scenario's name or a scenario "
+                                     f"file, got {repr(name_or_path)[:80]}")
     path = Path(name_or_path)
     try:
         exists = path.exists()

@@ -141,3 +141,12 @@ def test_run_options_accepted_give_step_files_the_step_format_accepts(option, va
     path = tmp_path_factory.mktemp("dump") / "step.json"
     problem.save(path)
     StepProblem.load(path)
+
+
+@pytest.mark.parametrize("name", ["", "  ", None, 123, b"paper-exp1"])
+def test_a_scenario_that_is_no_name_nor_path_is_refused_naming_it(name):
+    """'' used to be read as the folder '.' (".: no such scenario file"), and a number or
+    bytes failed in pathlib with a TypeError."""
+    with pytest.raises(InputError) as refused:
+        scenarios.load(name)
+    assert refused.value.field == "scenario" and repr(name)[:80] in refused.value.problem
