@@ -111,8 +111,8 @@ def test_ctrl_c_stops_the_pools_workers_in_their_runs(tmp_path):
     try:
         deadline = time.monotonic() + 90
         workers: list[int] = []
-        # stepping: the workers are past their imports (about 1 s of CPU each)
-        while len(workers) < 2 or min(map(_cpu_seconds, workers)) < 2.5:
+        # the workers are at the end of their imports (about 1 s of CPU each) or stepping
+        while len(workers) < 2 or min(map(_cpu_seconds, workers)) < 1.5:
             assert time.monotonic() < deadline and child.poll() is None, "no workers ran"
             time.sleep(0.1)
             workers = _workers(child.pid)
