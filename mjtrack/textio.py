@@ -23,9 +23,15 @@ def read_text(path) -> str:
         if size > limits.FILE_BYTES:
             raise InputError(str(path), f"is {size} bytes, over the limit of "
                                         f"{limits.FILE_BYTES} bytes (see README, Limits)")
-        data = path.read_bytes()
+        # at most one byte past the limit: a device or pipe (/dev/zero) has no size to stat
+        # and would be read until memory runs out
+        with path.open("rb") as stream:
+            data = stream.read(limits.FILE_BYTES + 1)
     except OSError as error:
         raise InputError(str(path), f"cannot be read ({error.strerror or error})") from None
+    if len(data) > limits.FILE_BYTES:
+        raise InputError(str(path), f"holds more than the limit of {limits.FILE_BYTES} bytes "
+                                    "(see README, Limits)")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as error:

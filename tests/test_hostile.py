@@ -534,3 +534,13 @@ def test_framing_leaves_out_points_that_are_not_finite():
     framing = frame_region(points, 0.5, 640, 480)
     assert framing == frame_region(points[:2], 0.5, 640, 480)
     assert np.isfinite(framing.span) and np.all(np.isfinite(framing.center))
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="needs /dev/zero")
+def test_a_file_without_end_is_read_only_up_to_the_size_limit(capsys):
+    """A device has no size to stat: /dev/zero was read until memory ran out (exit 1, 'out of
+    memory', after taking every byte the machine had)."""
+    started = time.perf_counter()
+    assert main(["step-eval", "/dev/zero"]) == 2
+    assert time.perf_counter() - started < 10
+    one_error_line(capsys.readouterr(), "/dev/zero", "more than the limit")
