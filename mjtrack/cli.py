@@ -546,7 +546,8 @@ def main(argv=None) -> int:
 
 # Options checked by the library under their parameter names, reported as the flags typed.
 FLAGS = {"robot_risk": "--robot-risk", "rho3": "--rho3", "fps": "--fps", "speed": "--speed",
-         "size": "--size", "trail": "--trail", "seeds": "--seeds", "workers": "--workers"}
+         "size": "--size", "trail": "--trail", "seeds": "--seeds", "workers": "--workers",
+         "deltas": "--deltas"}
 
 
 def _run(args) -> int:

@@ -201,6 +201,7 @@ def test_failed_runs_in_the_pool_do_not_lose_the_others():
     (lambda: Reproduction("x", rho3=0.0), "rho3"),
     (lambda: Reproduction("x", rho3=2e9), "rho3"),
     (lambda: Reproduction("x", deltas=[0.5, 1e300]), "deltas[1]"),
+    (lambda: Reproduction("x", deltas=[1, 0.5, 1.0]), "deltas"),
     (lambda: Reproduction("x", video_size=(320, 240)), "size"),
 ])
 def test_bad_ensemble_input_names_the_field(call, field):

@@ -97,6 +97,8 @@ class Reproduction:
         if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
             raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
         limits.check_magnitudes(list(self.deltas), "deltas")
+        if len(set(self.deltas)) != len(self.deltas):
+            raise InputError("deltas", f"a value is given twice in {list(self.deltas)}")
         rho3 = DEFAULT_RHO3 if rho3 is None else rho3
         if not (isinstance(rho3, int | float) and np.isfinite(rho3) and rho3 > 0):
             raise InputError("rho3", f"must be a positive number, got {rho3!r}")
