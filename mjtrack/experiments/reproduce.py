@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 import mjtrack
+from mjtrack import limits, textio
 from mjtrack import scenario as scenarios
-from mjtrack import textio
 from mjtrack.errors import InputError
 from mjtrack.experiments import figures
 from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported
@@ -96,9 +96,13 @@ class Reproduction:
         self.deltas = tuple(deltas) if deltas else TRADEOFF_DELTAS
         if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
             raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
+        limits.check_magnitudes(list(self.deltas), "deltas")
+        if len(set(self.deltas)) != len(self.deltas):
+            raise InputError("deltas", f"a value is given twice in {list(self.deltas)}")
         rho3 = DEFAULT_RHO3 if rho3 is None else rho3
         if not (isinstance(rho3, int | float) and np.isfinite(rho3) and rho3 > 0):
             raise InputError("rho3", f"must be a positive number, got {rho3!r}")
+        limits.check_magnitudes(rho3, "rho3")
         self.rho3 = rho3
         self.arms = paper_arms(rho3)
         check_options(30, video_size, 0, 1.0, len(self.arms))
@@ -177,9 +181,20 @@ class Reproduction:
                                            f"{[*EXPERIMENTS, 'all']}")
         self.out.mkdir(parents=True, exist_ok=True)
         started = time.perf_counter()
-        summary = {name: getattr(self, name)() for name in chosen}
+        summary = {}
+        for name in chosen:
+            try:
+                summary[name] = getattr(self, name)()
+            except KeyboardInterrupt:
+                if summary:  # Ctrl-C keeps the experiments finished before it
+                    self._write(summary, chosen, started, interrupted=name)
+                raise
+        self._write(summary, chosen, started, interrupted=None)
+        return summary
+
+    def _write(self, summary: dict, chosen: list, started: float, interrupted) -> None:
         summary["meta"] = {
-            "experiments": chosen,
+            "experiments": chosen, "interrupted": interrupted,
             "seeds": {name: DEFAULT_SEEDS[name] if self.seeds is None else self.seeds
                       for name in chosen},
             "steps": self.steps, "tradeoff_deltas": list(self.deltas), "rho3": self.rho3,
@@ -189,4 +204,3 @@ class Reproduction:
             **provenance(),
         }
         (self.out / "summary.json").write_text(textio.dumps(summary, indent=1) + "\n")
-        return summary
