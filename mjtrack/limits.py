@@ -87,8 +87,16 @@ def check_magnitudes(value, field: str, skip=()) -> None:
             if size != size or (size == float("inf") and isinstance(node, float)):
                 continue
             if size > MAGNITUDE:
-                raise InputError(where, f"{node:.3g} exceeds the limit of {MAGNITUDE:g} in "
-                                        "absolute value (see README, Limits)")
+                raise InputError(where, f"{_shown(node)} exceeds the limit of {MAGNITUDE:g} "
+                                        "in absolute value (see README, Limits)")
+
+
+def _shown(number) -> str:
+    """``number`` as given (its shortest repr), so that one just past the limit does not
+    read as the limit itself; an integer too long to print by its count of digits."""
+    if isinstance(number, float) or abs(number) < 10**20:
+        return repr(number)
+    return f"an integer of {len(str(abs(number)))} digits"
 
 
 def check_growth(matrix, periods: int, field: str) -> None:

@@ -132,6 +132,8 @@ def test_step_file_sizes_beyond_the_limits(tmp_path, exp1_step_dict, capsys):
         (lambda d: d["params"].update(horizon=10**9), "params.horizon"),
         (lambda d: d.update(robots=[[3.0 * i, 0.0] for i in range(500)]), "robots"),
         (lambda d: d["robots"][0].__setitem__(0, 1e300), "robots[0][0]"),
+        (lambda d: d["robots"][0].__setitem__(0, 1_000_000_001), "1000000001 exceeds"),
+        (lambda d: d["robots"][0].__setitem__(0, 1e9 + 0.5), "1000000000.5 exceeds"),
     ]:
         data = copy.deepcopy(exp1_step_dict)
         change(data)
