@@ -2,7 +2,8 @@
 
 Every command either does its job or prints one line ``mjtrack: error: …`` and exits with
 2 (bad input), 1 (a failure other than input: a controller that could not be built or gave
-no admissible answer, a run that diverged), 3 (no OpenGL backend) or 130 (interrupted).
+no admissible answer, a run that diverged, a run of an ensemble that failed while the others
+were written), 3 (no OpenGL backend) or 130 (interrupted).
 Given several files or log folders, each gets its answer or its line and the exit status is
 the worst of them. Nothing a dependency prints reaches standard output, which carries only
 mjtrack's own output (JSON answers, one per line, for ``step-eval`` and ``solve-step``).
@@ -354,7 +355,7 @@ def cmd_reproduce(args) -> int:
                 + "  (Tr(P)⁻¹ / Tr(O_Π))")
     say(f"figures, video and summary.json in {args.out}/ "
         f"({time.perf_counter() - started:.0f} s)")
-    return 0
+    return _failed_runs(reproduction.failures)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -392,7 +393,17 @@ def cmd_compare(args) -> int:
         say(table(name, result[name]) + "\n")
     say(f"compare.json, figures{' and videos' if args.video else ''} in {args.out}/ "
         f"({result['meta']['wall_s']:.0f} s)")
-    return 0
+    return _failed_runs(comparison.failures)
+
+
+def _failed_runs(failures) -> int:
+    """An ensemble command's status: 1 when some of its runs failed (each already said on
+    its own line, and left out of the figures), as for several files."""
+    if not failures:
+        return 0
+    _fail(f"{len(failures)} run{'s' if len(failures) > 1 else ''} failed (listed above); the "
+          "figures and summaries hold the others")
+    return EXIT_FAILURE
 
 
 def add_video_options(p) -> None:

@@ -189,3 +189,23 @@ def test_an_arm_whose_controller_cannot_be_built_stops_before_anything_runs(tmp_
     [line] = captured.err.strip().splitlines()
     assert line.startswith("mjtrack: error: --arm mine: controller faulty_controllers:"), line
     assert captured.out == "" and not out.exists()
+
+
+def test_a_failed_run_is_written_around_and_makes_the_status_1(tmp_path, capsys):
+    """Every run that finished is in compare.json; the one that raised is listed, and the
+    command does not exit 0 as if all had run."""
+    from test_experiments import Flaky
+
+    Flaky.builds = 0
+    out = tmp_path / "out"
+    code = main(["compare", "paper-exp1", "--seeds", "3", "--steps", "3", "--workers", "1",
+                 "--out", str(out), "--quiet",
+                 "--arm", "flaky=--controller test_experiments:Flaky"])
+    captured = capsys.readouterr()
+    assert code == 1
+    listed, line = captured.err.strip().splitlines()
+    assert "of flaky (seed" in listed and "flaky controller" in listed
+    assert line == ("mjtrack: error: 1 run failed (listed above); the figures and summaries "
+                    "hold the others")
+    arm = json.loads((out / "compare.json").read_text())["paper-exp1"]["flaky"]
+    assert arm["seeds"] == 2 and arm["failed_runs"] == 1

@@ -274,6 +274,30 @@ def test_cli_reproduce_prints_the_headline_figures(tmp_path, capsys):
     assert set(summary) == {"exp2", "meta"}
 
 
+def test_cli_reproduce_with_a_failed_run_writes_the_others_and_exits_1(tmp_path, capsys,
+                                                                    monkeypatch):
+    from mjtrack.cli import main
+    from mjtrack.experiments import ensemble
+
+    run_task = ensemble.run_task
+
+    def failing_once(task):
+        if task.arm.name == "no-risk" and task.index == 1:
+            raise RuntimeError("a run that fails")
+        return run_task(task)
+
+    monkeypatch.setattr(ensemble, "run_task", failing_once)
+    assert main(["reproduce", "exp2", "--seeds", "2", "--steps", "3", "--workers", "1",
+                 "--out", str(tmp_path), "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert "exp2: run 1 of no-risk (seed" in captured.out
+    assert captured.err.strip() == ("mjtrack: error: 1 run failed (listed above); the figures "
+                                    "and summaries hold the others")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["exp2"]["no-risk"]["failed_runs"] == 1
+    assert summary["exp2"]["no-risk"]["seeds"] == 1 and summary["exp2"]["risk-aware"]["seeds"] == 2
+
+
 def test_a_run_that_diverges_in_the_pool_is_reported_as_itself():
     """DivergenceError and InputError could not be unpickled (their __init__ takes two
     arguments): the first one raised in a worker broke the pool, and every run after it

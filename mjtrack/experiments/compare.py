@@ -116,6 +116,7 @@ class Comparison:
         self.progress, self.say = progress, say
         self.ensembles: dict[str, Ensemble] = {}
         self.timings: dict[str, float] = {}
+        self.failures: list = []
 
     def _bar(self, name: str, total: int):
         return self.progress(name, total) if self.progress else None
@@ -126,6 +127,7 @@ class Comparison:
                                 progress=self.progress, say=self.say, workers=self.workers,
                                 dask=self.dask, keep_logs=self.keep_logs)
         self.timings[name] = time.perf_counter() - started
+        self.failures.extend(ensemble.failures)
         return ensemble
 
     def _video(self, name: str, ensemble: Ensemble) -> None:

@@ -110,6 +110,7 @@ class Reproduction:
         self.progress = progress
         self.say = say
         self.timings: dict[str, float] = {}
+        self.failures: list = []
 
     def _scenario(self, experiment: str):
         sc = scenarios.load(SCENARIOS[experiment])
@@ -122,6 +123,7 @@ class Reproduction:
                                 progress=self.progress, say=self.say, workers=self.workers,
                                 dask=self.dask, keep_logs=keep_logs)
         self.timings[experiment] = time.perf_counter() - started
+        self.failures.extend(ensemble.failures)
         return ensemble
 
     def exp1(self) -> dict:
