@@ -365,6 +365,9 @@ def test_a_caption_of_several_lines_is_drawn_as_one():
     from mjtrack.render.overlay import draw_panel
 
     frame = np.full((96, 160, 3), 200, dtype=np.uint8)
-    drawn = draw_panel(frame, ["risk\naware\t\x00·"], legend=True)
-    assert np.array_equal(drawn, draw_panel(frame, ["risk aware  ·"], legend=True))
+    drawn = draw_panel(frame, ["risk\naware\t\x00·\u2028a\u2029b"], legend=True)
+    assert np.array_equal(drawn, draw_panel(frame, ["risk aware  · a b"], legend=True))
     assert not np.array_equal(drawn, frame)
+    joined = "👩\u200d🔬"  # a format character (ZWJ) is part of the text, not a break
+    assert not np.array_equal(draw_panel(frame, [joined], legend=False),
+                              draw_panel(frame, ["👩 🔬"], legend=False))

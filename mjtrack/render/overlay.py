@@ -122,10 +122,15 @@ LEGEND = (("robots", (25, 25, 25)), ("targets", (215, 25, 25)),
           ("sensor lost", (255, 140, 0)))
 
 
+LINE_BREAKING = ("Cc", "Zl", "Zp")
+"""Unicode categories that break or control a line (newline, tab, NUL, U+2028, U+2029);
+format characters (Cf: the joiners of emoji and of Persian script) are kept."""
+
+
 def _one_line(text: str) -> str:
-    """``text`` with every control or format character (a newline in a label or a scenario's
-    name, a tab, NUL) as a space: Pillow cannot measure text of several lines."""
-    return "".join(" " if unicodedata.category(ch)[0] == "C" else ch for ch in text)
+    """``text`` with every line-breaking or control character (a newline in a label or a
+    scenario's name) as a space: Pillow cannot lay out text of several lines."""
+    return "".join(" " if unicodedata.category(ch) in LINE_BREAKING else ch for ch in text)
 
 
 def draw_panel(frame: np.ndarray, lines: list[str], legend: bool) -> np.ndarray:
