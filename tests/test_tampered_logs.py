@@ -39,6 +39,8 @@ ARRAYS = [
     ("failures", lambda a: np.array([[-1, 0, 0, 0]])),
     ("failures", lambda a: np.array([[0.5, 0, 0, 0]])),
     ("states", lambda a: a[:, :-1]), ("motion", lambda a: a[:, :-1]),
+    ("states", lambda a: a[:, 0]), ("motion", lambda a: a[:, 0]),
+    ("motion_time", lambda a: a[:, None]), ("motion", lambda a: a[:-1]),
 ]
 HEADER = [("control_period", 0.0), ("control_period", -0.1), ("control_period", None),
           ("timestep", 0), ("seed", "x")]
@@ -63,6 +65,18 @@ def test_a_tampered_array_is_one_line_naming_it(good, tmp_path, capsys, name, ch
     err = capsys.readouterr().err
     assert err.startswith("mjtrack: error: ") and f"{folder / 'episode.npz'}: {name} " in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "tampered.mp4").exists()
+    assert "Error" not in err  # the log's own message, not one from numpy or the replay
+
+
+def test_whole_numbers_stored_as_floats_are_named_for_what_they_must_be(good, tmp_path,
+                                                                         capsys):
+    folder = _copy(good, tmp_path / "tampered")
+    with np.load(folder / "episode.npz") as stored:
+        arrays = {key: stored[key] for key in stored.files}
+    arrays["gamma"] = arrays["gamma"].astype(float)
+    np.savez(folder / "episode.npz", **arrays)
+    assert main(["render", str(folder), "--quiet", "--size", "32x32", "--fps", "2"]) == 2
+    assert "gamma holds float64 values, not integers" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("key, value", HEADER)

@@ -293,12 +293,18 @@ def _check_shapes(log: EpisodeLog, path: Path) -> None:
         if getattr(log, name).shape != shape:
             raise InputError(str(path), f"{name} has shape {getattr(log, name).shape}, "
                                         f"expected {shape}: the log is corrupt")
-    if len(log.states) != k + 1 or log.failures.ndim != 2 or log.failures.shape[1] != 4:
-        raise InputError(str(path), "states or failures do not match the steps: the log is "
-                                    "corrupt")
-    if len(log.motion) != len(log.motion_time) or not len(log.motion):
-        raise InputError(str(path), "the motion does not match its times: the log is corrupt")
-
+    if log.states.ndim != 2 or len(log.states) != k + 1:
+        raise InputError(str(path), f"states has shape {log.states.shape}, expected "
+                                    f"({k + 1}, state size): the log is corrupt")
+    if log.failures.ndim != 2 or log.failures.shape[1] != 4:
+        raise InputError(str(path), f"failures has shape {log.failures.shape}, expected "
+                                    "(failures, 4): the log is corrupt")
+    if log.motion_time.ndim != 1 or not len(log.motion_time):
+        raise InputError(str(path), f"motion_time has shape {log.motion_time.shape}, "
+                                    "expected (samples,): the log is corrupt")
+    if log.motion.ndim != 2 or len(log.motion) != len(log.motion_time):
+        raise InputError(str(path), f"motion has shape {log.motion.shape}, expected "
+                                    f"({len(log.motion_time)}, nq): the log is corrupt")
 
 
 TEXT_ARRAYS = ("status", "error")
@@ -316,9 +322,9 @@ def _check_values(log: EpisodeLog, model: mujoco.MjModel, path: Path) -> None:
         kind = getattr(log, name).dtype.kind
         wanted = "U" if name in TEXT_ARRAYS else "iu" if name in COUNT_ARRAYS else "fiu"
         if kind not in wanted:
+            what = {"U": "text", "iu": "integers", "fiu": "numbers"}[wanted]
             raise InputError(str(path), f"{name} holds {getattr(log, name).dtype} values, "
-                                        f"not {'text' if wanted == 'U' else 'numbers'}: the "
-                                        "log is corrupt")
+                                        f"not {what}: the log is corrupt")
     for name in FINITE_ARRAYS:
         if not np.isfinite(getattr(log, name)).all():
             raise InputError(str(path), f"{name} holds NaN or infinity: the log is corrupt")
