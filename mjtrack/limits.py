@@ -3,6 +3,8 @@ allocated. Each is far beyond what a study of the paper's kind uses (its runs ha
 2–4 robots, 2 targets, 3 sensor types, horizon 1, 50 physics steps per control step), and
 README's "Limits and exit statuses" states them."""
 
+import numbers
+
 import numpy as np
 
 from mjtrack.errors import InputError
@@ -79,7 +81,7 @@ def check_magnitudes(value, field: str, skip=()) -> None:
                                    if not (where == field and key in skip)]))
         elif isinstance(node, list | tuple):
             stack.extend(reversed([(item, f"{where}[{k}]") for k, item in enumerate(node)]))
-        elif isinstance(node, int | float) and not isinstance(node, bool):
+        elif isinstance(node, numbers.Real) and not isinstance(node, bool | np.bool_):
             try:
                 size = abs(float(node))
             except OverflowError:
@@ -94,8 +96,10 @@ def check_magnitudes(value, field: str, skip=()) -> None:
 def _shown(number) -> str:
     """``number`` as given (its shortest repr), so that one just past the limit does not
     read as the limit itself; an integer too long to print by its count of digits."""
-    if isinstance(number, float) or abs(number) < 10**20:
-        return repr(number)
+    if isinstance(number, float):
+        return repr(float(number))
+    if abs(number) < 10**20:
+        return repr(int(number))
     return f"an integer of {len(str(abs(number)))} digits"
 
 

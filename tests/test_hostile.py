@@ -10,6 +10,7 @@ import os
 import stat
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from conftest import DATA
 from mjtrack.controllers.base import STATUSES
 
 import mjtrack.sim.episode
+from mjtrack import limits
 from mjtrack import scenario as scenarios
 from mjtrack.cli import main
 from mjtrack.errors import DivergenceError, InputError
@@ -144,6 +146,15 @@ def test_step_file_sizes_beyond_the_limits(tmp_path, exp1_step_dict, capsys):
         assert captured.out == ""
         one_error_line(captured, needle, "limit")
 
+
+
+@pytest.mark.parametrize(("number", "shown"), [
+    (np.float64(5e9), "5000000000.0"), (np.int64(2_000_000_000), "2000000000"),
+    (10**40, "an integer of 41 digits")])
+def test_a_number_beyond_the_limit_is_shown_as_a_number(number, shown):
+    with pytest.raises(InputError) as caught:
+        limits.check_magnitudes(number, "rho3")
+    assert str(caught.value).startswith(f"rho3: {shown} exceeds the limit")
 
 @pytest.mark.parametrize(("args", "needle"), [
     (["run", "paper-exp1", "--steps", "100000000000"], "--steps"),
@@ -538,11 +549,21 @@ def test_framing_leaves_out_points_that_are_not_finite():
     assert np.isfinite(framing.span) and np.all(np.isfinite(framing.center))
 
 
-@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="needs /dev/zero")
-def test_a_file_without_end_is_read_only_up_to_the_size_limit(capsys):
-    """A device has no size to stat: /dev/zero was read until memory ran out (exit 1, 'out of
-    memory', after taking every byte the machine had)."""
-    started = time.perf_counter()
-    assert main(["step-eval", "/dev/zero"]) == 2
-    assert time.perf_counter() - started < 10
-    one_error_line(capsys.readouterr(), "/dev/zero", "more than the limit")
+def test_a_file_without_a_size_is_read_only_up_to_the_size_limit(tmp_path, capsys,
+                                                                 monkeypatch):
+    """A pipe or device has no size to stat: /dev/zero was read until memory ran out (exit 1,
+    'out of memory', after taking every byte the machine had). A pipe of one byte more than
+    the limit (made small here) is refused as over it."""
+    monkeypatch.setattr(limits, "FILE_BYTES", 1024)
+    pipe = tmp_path / "step.json"
+    os.mkfifo(pipe)
+
+    def write():
+        with open(pipe, "wb") as stream:
+            stream.write(b" " * 1025)
+
+    writer = threading.Thread(target=write)
+    writer.start()
+    assert main(["step-eval", str(pipe)]) == 2
+    writer.join(timeout=10)
+    one_error_line(capsys.readouterr(), str(pipe), "more than the limit")
