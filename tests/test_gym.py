@@ -101,6 +101,8 @@ def test_a_diverging_filter_raises_rather_than_returning_a_stale_observation():
     (np.zeros((2, 3)), "shape"),
     ("left", "numbers"),
     (None, "numbers"),
+    ([[10**400, 0], [0, 0]], "real numbers"),
+    (np.full((2, 2), 0.1 + 0.5j), "real numbers"),
 ])
 def test_an_action_outside_the_space_is_refused_naming_it(action, needle):
     """A NaN action used to reach MuJoCo as a NaN command: MuJoCo reset the whole world
