@@ -47,6 +47,29 @@ def test_ctrl_c_stops_an_in_process_compare_and_keeps_the_scenarios_done(tmp_pat
     assert written["meta"]["interrupted"] == "paper-exp2"
 
 
+def test_ctrl_c_while_a_scenarios_figures_are_drawn_leaves_that_scenario_out(tmp_path,
+                                                                             monkeypatch):
+    """Its numbers used to be written beside meta.interrupted naming it, as if finished."""
+    from mjtrack.experiments import compare
+
+    drawn = []
+
+    def ctrl_c_on_the_second(ensemble_result, path):
+        drawn.append(path.name)
+        if len(drawn) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(compare.figures, "ensemble_bands", ctrl_c_on_the_second)
+    out = tmp_path / "compare"
+    code = main(["compare", "paper-exp1", "paper-exp2", "--arm", "still=--controller hold",
+                 "--seeds", "1", "--steps", "2", "--workers", "1", "--out", str(out),
+                 "--quiet"])
+    assert code == 130 and drawn == ["paper-exp1-bands.png", "paper-exp2-bands.png"]
+    written = json.loads((out / "compare.json").read_text())
+    assert set(written) == {"paper-exp1", "meta"}
+    assert written["meta"]["interrupted"] == "paper-exp2"
+
+
 def test_ctrl_c_in_the_tradeoff_keeps_the_finished_experiments(tmp_path, monkeypatch):
     run_task = ensemble.run_task
 

@@ -166,10 +166,12 @@ class Comparison:
 
     def _scenario(self, name: str, result: dict) -> None:
         ensemble = self.ensembles[name] = self._ensemble(name)
-        result[name] = {arm.name: compare_arm(ensemble, arm.name) for arm in self.arms}
+        arms = {arm.name: compare_arm(ensemble, arm.name) for arm in self.arms}
         figures.ensemble_bands(ensemble, self.out / f"{name}-bands.png")
         if self.video:
             self._video(name, ensemble)
+        # last, so that a Ctrl-C during the figures or the video leaves this scenario out
+        result[name] = arms
 
     def _write(self, result: dict, started: float, interrupted: str | None) -> None:
         result["meta"] = {
