@@ -244,7 +244,6 @@ def video_options(args) -> dict:
 def _write_video(video, out, quiet: bool) -> None:
     import time
 
-
     started = time.perf_counter()
     with tqdm(total=video.n_frames, unit="frame", desc=out.name, disable=quiet) as bar:
         video.write(out, progress=lambda _: bar.update(1))
@@ -387,7 +386,7 @@ def cmd_compare(args) -> int:
     outputs.writable_folder(args.out, "--out")
     comparison = Comparison(args.scenarios, parse_arms(args.arms, add_run_options), args.out,
                             seeds=args.seeds, steps=args.steps, workers=args.workers,
-                            dask=args.dask, video=args.video, progress=bar)
+                            dask=args.dask, video=args.video, progress=bar, say=say)
     result = comparison.run()
     for name in comparison.scenarios:
         say(table(name, result[name]) + "\n")

@@ -203,8 +203,9 @@ def test_a_failed_run_is_written_around_and_makes_the_status_1(tmp_path, capsys)
                  "--arm", "flaky=--controller test_experiments:Flaky"])
     captured = capsys.readouterr()
     assert code == 1
-    listed, line = captured.err.strip().splitlines()
-    assert "of flaky (seed" in listed and "flaky controller" in listed
+    assert "paper-exp1: run 0 of flaky (seed" in captured.out  # as reproduce lists them
+    assert "flaky controller" in captured.out
+    [line] = captured.err.strip().splitlines()
     assert line == ("mjtrack: error: 1 run failed (listed above); the figures and summaries "
                     "hold the others")
     arm = json.loads((out / "compare.json").read_text())["paper-exp1"]["flaky"]
