@@ -41,7 +41,6 @@ def generate(out: Path, seed: int, per_size: int = 6) -> list[Path]:
     return written
 
 
-
 def from_episodes(out: Path, scenario_names=EPISODE_SCENARIOS, every: int = 5,
                   seed: int = 0, steps: int | None = None) -> list[Path]:
     """Step files ``<scenario>-<arm>-s<seed>-t<step>.json`` of closed-loop episodes."""

@@ -84,6 +84,7 @@ def isotropic_single(distance_to_target, risk_aware=True, w2=100.0):
 def test_scp_matches_a_dense_search_over_the_distance(start, risk_aware, w2):
     problem = isotropic_single(start, risk_aware, w2)
     # the optimum lies on the line through the target: search its allowed distances densely
+
     def search(low, high):
         distances = np.linspace(max(0.0, start - 0.33, low), min(start + 0.33, high), 4001)
         objectives = np.array([problem.evaluate([[d, 0.0]]).objective for d in distances])
@@ -130,7 +131,6 @@ def test_in_place_osqp_matches_a_plain_cvxpy_solve():
         assert np.allclose(in_place.dx, reference.dx, atol=1e-5)
 
 
-
 def test_the_cvxpy_reference_answers_a_problem_alike_alone_and_after_another():
     """cvxpy's warm start reused Clarabel's solver of the previous QP; once a robot lost its
     last sensor (zero rows) the update failed, and every later step of the episode with it."""
@@ -145,6 +145,7 @@ def test_the_cvxpy_reference_answers_a_problem_alike_alone_and_after_another():
         after = controller.plan(second)
         assert alone.status == after.status == "optimal", after.error
         assert np.array_equal(alone.x, after.x)
+
 
 @pytest.mark.skipif(not HAVE_DRAKE, reason="pydrake not installed")
 def test_scp_against_snopt_on_generated_files():

@@ -147,7 +147,6 @@ def test_step_file_sizes_beyond_the_limits(tmp_path, exp1_step_dict, capsys):
         one_error_line(captured, needle, "limit")
 
 
-
 @pytest.mark.parametrize(("number", "shown"), [
     (np.float64(5e9), "5000000000.0"), (np.int64(2_000_000_000), "2000000000"),
     (10**40, "an integer of 41 digits")])
@@ -155,6 +154,7 @@ def test_a_number_beyond_the_limit_is_shown_as_a_number(number, shown):
     with pytest.raises(InputError) as caught:
         limits.check_magnitudes(number, "rho3")
     assert str(caught.value).startswith(f"rho3: {shown} exceeds the limit")
+
 
 @pytest.mark.parametrize(("args", "needle"), [
     (["run", "paper-exp1", "--steps", "100000000000"], "--steps"),
@@ -537,7 +537,6 @@ def test_a_scenario_named_like_a_path_stays_in_renders(tmp_path, capsys, monkeyp
     made = [p for p in tmp_path.rglob("*") if p.is_dir() and "escape" in p.name]
     assert len(made) == 1 and made[0].parent == work / "renders"
     assert not (tmp_path / "escape-scp-0").exists()
-
 
 
 def test_framing_leaves_out_points_that_are_not_finite():

@@ -45,7 +45,6 @@ def test_sigint_is_held_within_the_block_and_raised_on_leaving():
     assert reached == ["end of block"]
 
 
-
 def test_ctrl_c_inside_filterpys_update_is_raised_after_a_right_update(monkeypatch, rng):
     """filterpy's update wraps inv(S) in a bare ``except:``: a Ctrl-C landing there used to be
     lost, and the update went on with K = P Hᵀ ⊘ S (a run of 20,000 steps did not stop)."""
@@ -73,6 +72,7 @@ def test_ctrl_c_inside_filterpys_update_is_raised_after_a_right_update(monkeypat
         mean, cov = hand_update(prior_mean[j], prior_cov[j], z[j], gamma, robots, SENSORS)
         assert np.allclose(filt.mean[j], mean, atol=1e-12)
         assert np.allclose(filt.cov[j], cov, atol=1e-12)
+
 
 def _start_run(tmp_path):
     """``mjtrack run`` of a long scenario in a child process, returned once it is stepping

@@ -35,6 +35,7 @@ SETTINGS = {"deadline": None, "database": None,
 def examples(count: int) -> int:
     return max(1, int(count * SCALE))
 
+
 LEAVES = st.one_of(
     st.integers(-5, 5),
     st.integers(-10**40, 10**40),

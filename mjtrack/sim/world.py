@@ -39,6 +39,7 @@ def _compiled(n_robots: int, n_targets: int, timestep: float) -> tuple[mujoco.Mj
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 """What a logged physics state holds (MuJoCo's integration state)."""
 
+
 class World:
     """Positions and velocity commands of the robots and targets, by index, over MuJoCo.
 
