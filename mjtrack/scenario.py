@@ -216,11 +216,15 @@ def resolve(name_or_path) -> Path:
     except (OSError, ValueError) as error:
         raise InputError("scenario", f"{str(name_or_path)[:80]!r} is not a usable path "
                                      f"({error})") from None
-    if path.suffix in (".yaml", ".yml") or exists:
+    bundled = str(name_or_path) in bundled_names()
+    # a folder named like a bundled scenario (a run's --out, say) does not hide it
+    if path.suffix in (".yaml", ".yml") or (exists and not (bundled and path.is_dir())):
+        if path.is_dir():
+            raise InputError(str(path), "is a folder, not a scenario file")
         if not path.is_file():
             raise InputError(str(path), "no such scenario file")
         return path
-    if str(name_or_path) in bundled_names():
+    if bundled:
         return Path(str(resources.files("mjtrack.scenarios") / f"{name_or_path}.yaml"))
     raise InputError("scenario", f"{name_or_path!r} is neither a file nor a bundled scenario "
                                  f"({', '.join(bundled_names())})")

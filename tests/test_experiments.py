@@ -322,3 +322,13 @@ def test_errors_cross_process_boundaries_as_they_are(error):
     assert type(copy) is type(error) and str(copy) == str(error)
     fields = ("field", "problem") if isinstance(error, InputError) else ("step", "quantity")
     assert [getattr(copy, name) for name in fields] == [getattr(error, name) for name in fields]
+
+
+def test_reproductions_deltas_may_be_any_sequence_of_numbers(tmp_path):
+    """A numpy array of Δ raised numpy's "truth value of an array is ambiguous"."""
+    assert Reproduction(tmp_path, deltas=np.array([0.5, 1.0])).deltas == (0.5, 1.0)
+    assert Reproduction(tmp_path, deltas=[]).deltas == Reproduction(tmp_path).deltas
+    for bad in (5.0, ["a"]):
+        with pytest.raises(InputError) as refused:
+            Reproduction(tmp_path, deltas=bad)
+        assert refused.value.field == "deltas"

@@ -150,3 +150,15 @@ def test_a_scenario_that_is_no_name_nor_path_is_refused_naming_it(name):
     with pytest.raises(InputError) as refused:
         scenarios.load(name)
     assert refused.value.field == "scenario" and repr(name)[:80] in refused.value.problem
+
+
+def test_a_folder_named_like_a_bundled_scenario_does_not_hide_it(tmp_path, monkeypatch):
+    """`mjtrack run paper-exp1 --out paper-exp1` left a folder that made the next
+    `mjtrack run paper-exp1` fail with "paper-exp1: no such scenario file"."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper-exp1").mkdir()
+    (tmp_path / "mine").mkdir()
+    assert scenarios.load("paper-exp1").n_robots == 2
+    with pytest.raises(InputError, match="is a folder, not a scenario file") as refused:
+        scenarios.load("mine")
+    assert refused.value.field == "mine"

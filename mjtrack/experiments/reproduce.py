@@ -93,7 +93,11 @@ class Reproduction:
         self.out = Path(out)
         self.seeds = seeds
         self.workers, self.dask, self.steps = workers, dask, steps
-        self.deltas = tuple(deltas) if deltas else TRADEOFF_DELTAS
+        try:
+            deltas = () if deltas is None else tuple(float(d) for d in deltas)
+        except (TypeError, ValueError):
+            raise InputError("deltas", f"must be a list of numbers, got {deltas!r:.80}") from None
+        self.deltas = deltas or TRADEOFF_DELTAS
         if any(not (np.isfinite(d) and d > 0) for d in self.deltas):
             raise InputError("deltas", f"every Δ must be a positive number, got {self.deltas}")
         limits.check_magnitudes(list(self.deltas), "deltas")
