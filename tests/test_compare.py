@@ -124,8 +124,9 @@ def test_an_arm_takes_the_options_of_mjtrack_run():
     (["bad=--controller no_such_module:Cls"], "--arm bad: controller: no_such_module:Cls: "
                                               "cannot import"),
     (["bad=--robot-risk high"], "--arm bad: argument --robot-risk: invalid float value"),
-    (["bad=--robot-risk 0"], "--arm bad: robot_risk: must be positive"),
-    (["bad=--steps 0"], "--arm bad: steps:"),
+    (["bad=--robot-risk 0"], "--arm bad: --robot-risk: must be positive"),
+    (["bad=--robot-risk 1e300"], "--arm bad: --robot-risk: 1e+300 exceeds the limit"),
+    (["bad=--steps 0"], "--arm bad: --steps:"),
     (["bad=--no-risk 'open"], "--arm bad: cannot split"),
     (["twice=--no-risk", "twice=--controller hold"], "--arm twice: label given twice"),
     (["no label here"], "--arm no label here: expected LABEL='RUN OPTIONS'"),

@@ -73,6 +73,14 @@ def parse_arms(texts: Sequence[str], add_run_options) -> list[Arm]:
     return arms
 
 
+def _as_typed(error: InputError, arm: Arm) -> str:
+    """The message of an arm's refused option, naming it as the ``--arm`` text spelt it
+    (``--robot-risk``, not the parameter ``robot_risk``)."""
+    if error.field in dict(arm.options):
+        return f"--{error.field.replace('_', '-')}: {error.problem}"
+    return str(error)
+
+
 def compare_arm(ensemble: Ensemble, arm: str) -> dict:
     """ARM of compare.json: summary.json's ARM and the median solve time (ms)."""
     return {**arm_summary(ensemble, arm), "median_solve_ms": ensemble.median_solve_ms(arm)}
@@ -104,7 +112,7 @@ class Comparison:
                 try:
                     arm.resolve(sc)
                 except InputError as error:
-                    raise InputError(f"--arm {arm.name}", str(error)) from None
+                    raise InputError(f"--arm {arm.name}", _as_typed(error, arm)) from None
                 except ControllerError as error:
                     raise ControllerError(f"--arm {arm.name}: {error}") from None
             self.scenarios[sc.name] = sc
