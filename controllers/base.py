@@ -7,6 +7,7 @@ evaluates the answer exactly and settles the status the same way for every contr
 """
 
 import abc
+import json
 import time
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -24,6 +25,8 @@ STATUSES = ("controller_error", "solver_error", "infeasible_start", "unobservabl
 SPACING_TOLERANCE = 1e-9
 MOVE_TOLERANCE = 1e-7
 """How far past the move limit an x may lie (relative to max(1, d_m)) and still count as on it."""
+DIAGNOSTICS_CHARS = 65536
+"""The most characters a controller's diagnostics may take as JSON in an answer."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,11 @@ def inadmissible(problem: StepProblem, x) -> str:
     """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
     if x is None or isinstance(x, str | bytes):
         return f"x is not an array of numbers (got {_kind(x)})"
+    if np.ma.is_masked(x):
+        return "x has masked entries"
+    if np.iscomplexobj(x):
+        # np.asarray(x, dtype=float) would silently drop the imaginary parts
+        return "x holds complex numbers"
     try:
         x = np.asarray(x, dtype=float)
     except (TypeError, ValueError, OverflowError):
@@ -154,7 +162,7 @@ class Controller(abc.ABC):
         except KeyboardInterrupt:
             raise
         except BaseException as exc:  # noqa: BLE001 - a plug-in's fault (SystemExit too) is reported
-            solution, error = None, f"solve raised {_message(exc)}"
+            solution, error = None, f"solve raised {exception_message(exc)}"
         else:
             error = ""
         elapsed = time.perf_counter() - start
@@ -166,8 +174,10 @@ class Controller(abc.ABC):
                 return self._answer(problem, solution, elapsed)
             except _Refused as exc:
                 error = str(exc)
-            except Exception as exc:  # noqa: BLE001 - a malformed Solution is reported
-                error = _message(exc)
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:  # noqa: BLE001 - a malformed Solution is reported
+                error = exception_message(exc)
         x0 = hold_position(problem)
         return StepResult(x=x0, status="controller_error", solve_time_s=elapsed,
                           evaluation=problem.evaluate(x0), error=error[:2000])
@@ -180,27 +190,41 @@ class Controller(abc.ABC):
             raise _Refused(reason)
         x = np.array(solution.x, dtype=float)
         iterations = solution.iterations
-        if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer):
-            raise _Refused(f"iterations must be an integer, got {_kind(iterations)}")
+        if (isinstance(iterations, bool) or not isinstance(iterations, int | np.integer)
+                or iterations < 0):
+            shown = iterations if isinstance(iterations, int | np.integer) else _kind(iterations)
+            raise _Refused(f"iterations must be a whole number >= 0, got {shown}")
         flags = Solution(x, solver_error=bool(solution.solver_error),
                          max_iterations=bool(solution.max_iterations))
-        try:
-            diagnostics = jsonable(dict(solution.diagnostics))
-        except (TypeError, ValueError, RecursionError) as exc:
-            diagnostics = {"error": f"diagnostics are not JSON data ({exc})"}
+        diagnostics = _diagnostics(solution.diagnostics)
         return StepResult(x=x, status=settle_status(problem, x, flags), solve_time_s=elapsed,
                           evaluation=problem.evaluate(x), iterations=int(iterations),
                           diagnostics=diagnostics)
+
+
+def _diagnostics(value) -> dict:
+    """A controller's diagnostics as JSON data the answer can carry, or a note saying why not
+    (not JSON data, an integer too long to print, more than DIAGNOSTICS_CHARS as JSON)."""
+    try:
+        diagnostics = jsonable(dict(value))
+        size = len(json.dumps(diagnostics, allow_nan=False))
+    except (TypeError, ValueError, RecursionError) as exc:
+        return {"error": f"diagnostics are not JSON data ({str(exc)[:200]})"}
+    if size > DIAGNOSTICS_CHARS:
+        return {"error": f"diagnostics take {size} characters as JSON, over the limit of "
+                         f"{DIAGNOSTICS_CHARS}"}
+    return diagnostics
 
 
 class _Refused(Exception):
     """A Solution that is not an admissible answer; the message says why."""
 
 
-def _message(exc: BaseException) -> str:
+def exception_message(exc: BaseException) -> str:
     """``Type: message`` of a plug-in's exception, even one whose message cannot be made."""
     try:
-        return f"{type(exc).__name__}: {exc}"
+        text = str(exc)
+        return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
     except Exception:  # noqa: BLE001 - a plug-in's __str__ may fail too
         return f"{type(exc).__name__} (its message could not be made)"
 

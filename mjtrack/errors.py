@@ -41,4 +41,5 @@ class RenderBackendError(RuntimeError):
 
 
 class ControllerError(RuntimeError):
-    """A controller that could not be built for a team (its ``__init__`` raised or exited)."""
+    """A controller that could not be built for a team or reset for an episode (its ``__init__``
+    or ``reset`` raised or exited)."""

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjtrack.controllers.base import Controller, inadmissible
-from mjtrack.errors import DivergenceError
+from mjtrack.controllers.base import Controller, exception_message, inadmissible
+from mjtrack.errors import ControllerError, DivergenceError
 from mjtrack.model.problem import Evaluation, StepProblem
 from mjtrack.scenario import Scenario
 from mjtrack.sim.environment import Environment, Transition
@@ -35,11 +35,16 @@ def decide(controller: Controller, problem: StepProblem) -> Decision:
     step is a ``controller_error`` with its message."""
     started = time.perf_counter()
     try:
-        problem = problem.with_start(controller.warm_start(problem))
-        result = controller.plan(problem)
-        error = result.error or inadmissible(problem, result.x)
-    except Exception as exc:  # noqa: BLE001 - a controller's fault must not stop the run
-        result, error = None, f"{type(exc).__name__}: {exc}"
+        start = controller.warm_start(problem)
+        error = "" if start is None else _bad_start(problem, start)
+        if not error:
+            problem = problem.with_start(start)
+            result = controller.plan(problem)
+            error = result.error or inadmissible(problem, result.x)
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a controller's fault (SystemExit too) is logged
+        error = exception_message(exc)
     elapsed = time.perf_counter() - started
     if error:
         x0 = problem.robots.copy()
@@ -47,6 +52,23 @@ def decide(controller: Controller, problem: StepProblem) -> Decision:
                         float("nan"), elapsed)
     return Decision(problem, result.x, result.status, "", result.evaluation,
                     result.solve_time_s, elapsed)
+
+
+def _bad_start(problem: StepProblem, start) -> str:
+    """'' when ``start`` can be the problem's ``x_start``: N×p finite real numbers, as a step
+    file holds it (a dumped step must reproduce the run's answer); else why not."""
+    shape = problem.robots.shape
+    if isinstance(start, str | bytes) or np.iscomplexobj(start) or np.ma.is_masked(start):
+        return f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
+    try:
+        start = np.asarray(start, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        return f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
+    if start.shape != shape:
+        return f"warm_start returned shape {start.shape}, expected {shape}"
+    if not np.isfinite(start).all():
+        return "warm_start returned NaN or infinity"
+    return ""
 
 
 def record(decision: Decision, transition: Transition) -> StepRecord:
@@ -68,7 +90,13 @@ def run_episode(scenario: Scenario, controller: Controller, controller_name: str
     done; a run that diverges raises :class:`DivergenceError` carrying the steps before it."""
     env = Environment(scenario)
     problem = env.reset()
-    controller.reset()
+    try:
+        controller.reset()
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a plug-in's reset (SystemExit too)
+        raise ControllerError(f"controller {controller_name or controller.name}: reset() "
+                              f"failed ({exception_message(exc)})") from None
     header = env.header(controller_name or controller.name)
     records: list[StepRecord] = []
     interrupted = False
