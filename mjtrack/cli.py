@@ -11,6 +11,7 @@ mjtrack's own output (JSON answers, one per line, for ``step-eval`` and ``solve-
 
 import argparse
 import os
+import re
 import sys
 import warnings
 
@@ -217,10 +218,17 @@ def cmd_run(args) -> int:
 def _save_run(log, out, args) -> None:
     from mjtrack.plots import save_figures
 
-    log.save(out)
-    save_figures(log, out)
-    if args.dump_step is not None and args.dump_step < log.steps:
-        log.step_problem(args.dump_step).save(out / f"step-{args.dump_step:04d}.json")
+    out.mkdir(parents=True, exist_ok=True)
+    with outputs.locked(out):
+        # an earlier run's dumped step would pass for this run's
+        for stale in out.glob("step-*.json"):
+            if re.fullmatch(r"step-\d{4,}\.json", stale.name):
+                stale.unlink()
+        log.save(out)
+        save_figures(log, out)
+        if args.dump_step is not None and args.dump_step < log.steps:
+            with outputs.replacing(out / f"step-{args.dump_step:04d}.json") as temporary:
+                log.step_problem(args.dump_step).save(temporary)
 
 
 def _number(value, spec: str = ".4g") -> str:

@@ -3,6 +3,7 @@ starts, names made safe as file names, the Dask address checked, and standard ou
 for mjtrack's own output."""
 
 import ctypes
+import fcntl
 import os
 import re
 import sys
@@ -52,6 +53,50 @@ def writable_file(path, field: str) -> Path:
         raise InputError(field, f"{path} is a folder; name the video file")
     writable_folder(path.parent, field)
     return path
+
+
+@contextmanager
+def replacing(path):
+    """Yield a temporary path beside ``path`` (same suffix) to write the file into; once the
+    block ends it is renamed onto ``path`` with the user's usual permissions, so that a
+    reader never finds a half-written file there (os.replace is atomic on POSIX). On any
+    error or interruption the temporary file is deleted and ``path`` is left as it was."""
+    path = Path(path)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}-",
+                                         suffix=path.suffix)
+    os.close(handle)
+    try:
+        yield Path(temporary)
+        os.chmod(temporary, 0o666 & ~_umask())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+@contextmanager
+def locked(folder):
+    """Hold an exclusive lock on ``folder`` (flock on the folder itself, so that no lock file
+    is left in it): two commands writing into the same folder at once write one after the
+    other, so that its files are never half one run's and half the other's."""
+    handle = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(handle)
+
+
+def write_text(path, text: str) -> None:
+    """``path``'s text replaced by ``text`` all at once (see :func:`replacing`)."""
+    with replacing(path) as temporary:
+        temporary.write_text(text)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def check_dask_address(address: str) -> None:

@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mjtrack import outputs  # noqa: E402
 from mjtrack.model.risk import risk_field  # noqa: E402
 from mjtrack.sim.log import EpisodeLog  # noqa: E402
 
@@ -100,6 +101,9 @@ def save_figures(log: EpisodeLog, folder) -> list[Path]:
 
 def save_png(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with outputs.replacing(path) as temporary:
+            fig.savefig(temporary, dpi=120)
+    finally:
+        plt.close(fig)
     return path

@@ -10,8 +10,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from mjtrack import outputs, textio
 from mjtrack import scenario as scenarios
-from mjtrack import textio
 from mjtrack.errors import ControllerError, InputError
 from mjtrack.experiments import figures
 from mjtrack.experiments.ensemble import Arm, Ensemble, format_stat, run_reported, run_seed
@@ -194,7 +194,7 @@ class Comparison:
             "wall_s": time.perf_counter() - started, "timings_s": self.timings,
             **provenance(),
         }
-        (self.out / "compare.json").write_text(textio.dumps(result, indent=1) + "\n")
+        outputs.write_text(self.out / "compare.json", textio.dumps(result, indent=1) + "\n")
 
 
 def table(name: str, arms: dict[str, dict]) -> str:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 import mjtrack
-from mjtrack import limits, textio
+from mjtrack import limits, outputs, textio
 from mjtrack import scenario as scenarios
 from mjtrack.errors import InputError
 from mjtrack.experiments import figures
@@ -209,4 +209,4 @@ class Reproduction:
             "timings_s": self.timings,
             **provenance(),
         }
-        (self.out / "summary.json").write_text(textio.dumps(summary, indent=1) + "\n")
+        outputs.write_text(self.out / "summary.json", textio.dumps(summary, indent=1) + "\n")

@@ -10,7 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mjtrack import textio
+from mjtrack import outputs, textio
 from mjtrack import validation as v
 from mjtrack.errors import InputError
 from mjtrack.model.problem import StepProblem, TeamModel, read_json
@@ -191,15 +191,21 @@ class EpisodeLog:
         """``meta.json`` (the header), ``episode.npz`` (the arrays) and ``summary.json``."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(folder / "episode.npz",
-                            **{name: np.asarray(getattr(self, name)) for name in ARRAYS})
+        # An earlier log's header and summary go first and the header comes back last, so
+        # that a save that fails midway leaves no folder that loads as a log.
+        for name in ("meta.json", "summary.json"):
+            (folder / name).unlink(missing_ok=True)
+        with outputs.replacing(folder / "episode.npz") as temporary:
+            np.savez_compressed(temporary, **{name: np.asarray(getattr(self, name))
+                                              for name in ARRAYS})
         h = self.header
         meta = {"format": LOG_FORMAT, "scenario": h.scenario, "controller": h.controller,
                 "seed": h.seed, "risk_aware": h.risk_aware, "team": h.team_document,
                 "config": h.config, "mjcf": h.mjcf, "control_period": h.control_period,
                 "timestep": h.timestep, "interrupted": self.interrupted}
-        (folder / "meta.json").write_text(textio.dumps(meta, indent=1) + "\n")
-        (folder / "summary.json").write_text(textio.dumps(self.summary(), indent=1) + "\n")
+        summary = textio.dumps(self.summary(), indent=1)
+        outputs.write_text(folder / "summary.json", summary + "\n")
+        outputs.write_text(folder / "meta.json", textio.dumps(meta, indent=1) + "\n")
         return folder
 
     @classmethod
