@@ -31,8 +31,15 @@ def writable_folder(path, field: str) -> Path:
     permission is denied, a read-only file system, ...)."""
     path = Path(path)
     existing = path
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
+    try:
+        while not existing.exists() and existing != existing.parent:
+            if existing.is_symlink():
+                # mkdir would find the name taken, after the run
+                raise InputError(field, f"cannot create {path}: {existing} is a symbolic link "
+                                        f"to {os.readlink(existing)}, which does not exist")
+            existing = existing.parent
+    except OSError as error:
+        raise InputError(field, f"cannot create {path} ({error.strerror or error})") from None
     if not existing.is_dir():
         if existing == path:
             raise InputError(field, f"{path} is not a folder (a file of that name exists)")

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from mjtrack.controllers.base import HoldController
 
+import mjtrack.sim.episode
 from mjtrack import cli, outputs, plots
 from mjtrack import scenario as scenarios
 from mjtrack.cli import main
@@ -113,3 +114,22 @@ def test_a_run_saving_into_a_folder_another_command_is_writing_waits_for_it(
         assert not saved.wait(0.3), "the save went ahead while the folder was locked"
     writer.join(10)
     assert saved.is_set()
+
+
+@pytest.mark.parametrize(("make", "needle"), [
+    (lambda tmp: (tmp / "link").symlink_to(tmp / "missing") or tmp / "link",
+     "symbolic link"),
+    (lambda tmp: (tmp / "link").symlink_to(tmp / "missing") or tmp / "link" / "run",
+     "symbolic link"),
+    (lambda tmp: tmp / ("a" * 300), "too long")])
+def test_an_out_that_cannot_be_created_is_refused_before_the_run(
+        make, needle, tmp_path, capsys, monkeypatch):
+    out = make(tmp_path)
+    monkeypatch.setattr(mjtrack.sim.episode, "run_episode", _must_not_run)
+    assert main(["run", "paper-exp1", "--steps", "2", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("mjtrack: error: --out: ") and needle in err, err
+
+
+def _must_not_run(*args, **kwargs):
+    raise AssertionError("the episode ran although --out cannot be created")
