@@ -31,7 +31,9 @@ def _load(target: str, label: str) -> type[Controller]:
     try:
         module = importlib.import_module(module_name)
         cls = getattr(module, attribute, None)
-    except (Exception, SystemExit) as error:  # noqa: BLE001 - a plug-in's import is untrusted
+    except KeyboardInterrupt:
+        raise
+    except BaseException as error:  # noqa: BLE001 - a plug-in's import is untrusted
         raise InputError("controller", f"{label}: cannot import {module_name!r} "
                                        f"({type(error).__name__}: {error})") from None
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
@@ -55,11 +57,14 @@ def get(name: str) -> type[Controller]:
 
 def build(cls: type[Controller], n_robots: int, n_targets: int, label: str = "",
           **options) -> Controller:
-    """``cls(n_robots, n_targets, **options)``; a constructor that raises or calls sys.exit
-    becomes one ControllerError naming the controller."""
+    """``cls(n_robots, n_targets, **options)``; a constructor that raises (any BaseException
+    but KeyboardInterrupt: sys.exit, GeneratorExit, a plug-in's own) becomes one
+    ControllerError naming the controller."""
     try:
         return cls(n_robots, n_targets, **options)
-    except (Exception, SystemExit) as error:  # noqa: BLE001 - a plug-in's __init__ is untrusted
+    except KeyboardInterrupt:
+        raise
+    except BaseException as error:  # noqa: BLE001 - a plug-in's __init__ is untrusted
         raise ControllerError(f"controller {label or cls.__name__}: building it for N="
                               f"{n_robots}, M={n_targets} failed ({type(error).__name__}: "
                               f"{error})") from None

@@ -96,3 +96,13 @@ class ResetRaises(HoldController):
 class ResetExits(HoldController):
     def reset(self):
         sys.exit(5)
+
+
+class CustomInInit(HoldController):
+    def __init__(self, n_robots, n_targets):
+        raise Custom("no team for me")
+
+
+class GeneratorExitInInit(HoldController):
+    def __init__(self, n_robots, n_targets):
+        raise GeneratorExit

@@ -107,3 +107,13 @@ def test_a_broken_warm_start_is_a_controller_error_and_the_run_goes_on(name, nee
 def test_a_broken_reset_is_one_controller_error_before_the_run(name, needle, short):
     with pytest.raises(ControllerError, match=f"controller {name}: reset\\(\\) failed.*{needle}"):
         run_episode(short, getattr(hostile_plugins, name)(2, 2), name)
+
+
+@pytest.mark.parametrize("name", ["CustomInInit", "GeneratorExitInInit"])
+def test_a_constructor_raising_any_base_exception_names_the_controller(name, capsys):
+    step = str(STEP)
+    assert main(["solve-step", step, step, "--controller", f"hostile_plugins:{name}"]) == 1
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert captured.out == "" and len(lines) == 2, captured.err
+    assert all(f"controller hostile_plugins:{name}: building it" in line for line in lines)
