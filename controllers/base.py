@@ -91,12 +91,12 @@ def inadmissible(problem: StepProblem, x) -> str:
     """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
     if x is None or isinstance(x, str | bytes):
         return f"x is not an array of numbers (got {_kind(x)})"
-    if np.ma.is_masked(x):
-        return "x has masked entries"
-    if np.iscomplexobj(x):
-        # np.asarray(x, dtype=float) would silently drop the imaginary parts
-        return "x holds complex numbers"
     try:
+        if np.ma.is_masked(x):
+            return "x has masked entries"
+        if np.asarray(x).dtype.kind == "c":
+            # np.asarray(x, dtype=float) would silently drop the imaginary parts
+            return "x holds complex numbers"
         x = np.asarray(x, dtype=float)
     except (TypeError, ValueError, OverflowError):
         return f"x is not an array of numbers (got {_kind(x)})"

@@ -324,7 +324,8 @@ def test_faulty_plugins_are_reported_never_trusted(behaviour):
     given_x = getattr(value, "x", None) if isinstance(value, Solution) else None
     trusted = (isinstance(value, Solution) and isinstance(
         value.iterations, int | np.integer) and not isinstance(value.iterations, bool)
-        and _array_or_none(given_x) is not None and admissible(PROBLEM, _array_or_none(given_x)))
+        and value.iterations >= 0 and _array_or_none(given_x) is not None
+        and admissible(PROBLEM, _array_or_none(given_x)))
     if result.status == "controller_error":
         assert np.array_equal(result.x, X0) and result.error
         assert not trusted or _flag_error(value)
@@ -337,6 +338,8 @@ def _array_or_none(x):
     if x is None or isinstance(x, str | bytes):
         return None
     try:
+        if np.ma.is_masked(x) or np.asarray(x).dtype.kind == "c":
+            return None
         return np.asarray(x, dtype=float)
     except (TypeError, ValueError, OverflowError):
         return None

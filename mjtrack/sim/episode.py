@@ -58,12 +58,15 @@ def _bad_start(problem: StepProblem, start) -> str:
     """'' when ``start`` can be the problem's ``x_start``: N×p finite real numbers, as a step
     file holds it (a dumped step must reproduce the run's answer); else why not."""
     shape = problem.robots.shape
-    if isinstance(start, str | bytes) or np.iscomplexobj(start) or np.ma.is_masked(start):
-        return f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
+    refusal = f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
+    if isinstance(start, str | bytes):
+        return refusal
     try:
+        if np.ma.is_masked(start) or np.asarray(start).dtype.kind == "c":
+            return refusal
         start = np.asarray(start, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        return f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
+        return refusal
     if start.shape != shape:
         return f"warm_start returned shape {start.shape}, expected {shape}"
     if not np.isfinite(start).all():
