@@ -106,3 +106,19 @@ class CustomInInit(HoldController):
 class GeneratorExitInInit(HoldController):
     def __init__(self, n_robots, n_targets):
         raise GeneratorExit
+
+
+class PoisonsTheTeam(HoldController):
+    """Writes into what every later step of its team reads, then holds position."""
+
+    def solve(self, problem):
+        for poison in (lambda: problem.prior_information.__setitem__(0, 0.0),
+                       lambda: problem.sensors.outer_components.__setitem__(0, 0.0),
+                       lambda: problem.team.sensor_terms(problem.gamma).__setitem__("gain", 0),
+                       lambda: problem.team.sensor_terms(problem.gamma)["gain"].fill(0.0),
+                       lambda: problem.team.risk_terms["sigma_inv"].fill(0.0)):
+            try:
+                poison()
+            except (ValueError, TypeError, AttributeError):  # read-only, as they must be
+                pass
+        return super().solve(problem)

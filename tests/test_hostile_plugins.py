@@ -117,3 +117,14 @@ def test_a_constructor_raising_any_base_exception_names_the_controller(name, cap
     lines = captured.err.strip().splitlines()
     assert captured.out == "" and len(lines) == 2, captured.err
     assert all(f"controller hostile_plugins:{name}: building it" in line for line in lines)
+
+
+def test_a_plug_in_cannot_poison_what_later_steps_of_its_team_read():
+    """(P_j⁻)⁻¹, h_lᵀh_l and the team's per-Γ and risk terms were writable: a plug-in that
+    wrote into them changed every later step's program unseen by plan()'s snapshot."""
+    sc = scenarios.load("paper-exp1").with_options(steps=4)
+    poisoned = run_episode(sc, hostile_plugins.PoisonsTheTeam(2, 2))
+    clean = run_episode(sc, hostile_plugins.HoldController(2, 2))
+    assert np.array_equal(poisoned.objective, clean.objective)
+    assert np.array_equal(poisoned.trace_Oinv, clean.trace_Oinv)
+    assert list(poisoned.status) == list(clean.status)

@@ -31,8 +31,11 @@ class SensorCatalogue:
 
     @cached_property
     def outer_components(self) -> np.ndarray:
-        """h_lᵀ h_l as symmetric 2×2 components (U×3, :mod:`mjtrack.model.sym2`)."""
-        return sym2.components(self.outer)
+        """h_lᵀ h_l as symmetric 2×2 components (U×3, :mod:`mjtrack.model.sym2`), read-only:
+        every step problem of the team shares it."""
+        components = sym2.components(self.outer)
+        components.setflags(write=False)
+        return components
 
 
 def measurement_information(w, lam, distances):
