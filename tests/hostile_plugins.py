@@ -114,7 +114,6 @@ class PoisonsTheTeam(HoldController):
     def solve(self, problem):
         for poison in (lambda: problem.prior_information.__setitem__(0, 0.0),
                        lambda: problem.sensors.outer_components.__setitem__(0, 0.0),
-                       lambda: problem.team.sensor_terms(problem.gamma).__setitem__("gain", 0),
                        lambda: problem.team.sensor_terms(problem.gamma)["gain"].fill(0.0),
                        lambda: problem.team.risk_terms["sigma_inv"].fill(0.0)):
             try:

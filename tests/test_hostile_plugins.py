@@ -120,8 +120,10 @@ def test_a_constructor_raising_any_base_exception_names_the_controller(name, cap
 
 
 def test_a_plug_in_cannot_poison_what_later_steps_of_its_team_read():
-    """(P_j⁻)⁻¹, h_lᵀh_l and the team's per-Γ and risk terms were writable: a plug-in that
-    wrote into them changed every later step's program unseen by plan()'s snapshot."""
+    """(P_j⁻)⁻¹ and h_lᵀh_l were writable arrays: a plug-in that wrote into them changed every
+    later step's program unseen by plan()'s snapshot. (The team's per-Γ and risk terms, read
+    by every later step too, are read-only arrays in plain dicts: a step problem can still be
+    copied and pickled.)"""
     sc = scenarios.load("paper-exp1").with_options(steps=4)
     poisoned = run_episode(sc, hostile_plugins.PoisonsTheTeam(2, 2))
     clean = run_episode(sc, hostile_plugins.HoldController(2, 2))

@@ -14,7 +14,6 @@ import json
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from types import MappingProxyType
 
 import numpy as np
 
@@ -237,17 +236,16 @@ class TeamModel:
         return np.triu_indices(self.n_robots, 1)
 
     @cached_property
-    def risk_terms(self) -> MappingProxyType:
+    def risk_terms(self) -> dict:
         """The risk fields' x-independent pieces, as 2×2 components (:mod:`.sym2`):
         log φ_j's peak log(c_j/(2π√det Σ_j)), Σ_j⁻¹, and the largest standard deviation of
         any Σ_j."""
         sigma = sym2.components(self.risk_sigma)
-        return MappingProxyType({
-            "log_peak": _frozen(np.log(risk_peak(self.risk_c, self.risk_sigma))),
-            "sigma_inv": _frozen(sym2.inverse(sigma)),
-            "spread": float(np.sqrt(np.max(sym2.eigenvalues(sigma)[1])))})
+        return {"log_peak": _frozen(np.log(risk_peak(self.risk_c, self.risk_sigma))),
+                "sigma_inv": _frozen(sym2.inverse(sigma)),
+                "spread": float(np.sqrt(np.max(sym2.eigenvalues(sigma)[1])))}
 
-    def sensor_terms(self, gamma: np.ndarray) -> MappingProxyType:
+    def sensor_terms(self, gamma: np.ndarray) -> dict:
         """What depends on the working sensors Γ alone, computed once per Γ an episode
         meets (Γ changes only when a sensor fails): Γ_il·w_l, the Gramian blocks
         G_ji = Σ_k (A_jᵀ)^k H_iᵀH_i A_j^k (M×N×p×p and as components) and whether the
@@ -264,8 +262,7 @@ class TeamModel:
                      "observable": observable(grams.sum(axis=0), self.transition_powers)}
             if len(self._sensor_terms) >= 64:
                 self._sensor_terms.pop(next(iter(self._sensor_terms)))
-            # read-only: every later step with this Γ reads it
-            terms = self._sensor_terms[key] = MappingProxyType(terms)
+            self._sensor_terms[key] = terms
         return terms
 
     @cached_property
