@@ -17,6 +17,7 @@ import numpy as np
 from mjtrack.model.problem import RESULT_FORMAT, Evaluation, StepProblem, TeamModel
 from mjtrack.model.sensors import SensorCatalogue
 from mjtrack.textio import jsonable
+from mjtrack.validation import real_array
 
 STATUSES = ("controller_error", "solver_error", "infeasible_start", "unobservable",
             "max_iterations", "optimal")
@@ -89,17 +90,10 @@ def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> st
 
 def inadmissible(problem: StepProblem, x) -> str:
     """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
-    if x is None or isinstance(x, str | bytes):
-        return f"x is not an array of numbers (got {_kind(x)})"
-    try:
-        if np.ma.is_masked(x):
-            return "x has masked entries"
-        if np.asarray(x).dtype.kind == "c":
-            # np.asarray(x, dtype=float) would silently drop the imaginary parts
-            return "x holds complex numbers"
-        x = np.asarray(x, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        return f"x is not an array of numbers (got {_kind(x)})"
+    array, reason = real_array(x)
+    if array is None:
+        return f"x {reason}" + (f" (got {_kind(x)})" if reason.startswith("is not") else "")
+    x = array
     if x.shape != problem.robots.shape:
         return f"x has shape {x.shape}, expected {problem.robots.shape}"
     if not np.isfinite(x).all():

@@ -111,20 +111,10 @@ class TrackingEnv(gymnasium.Env):
 def _action(action, shape) -> np.ndarray:
     """The action as an N×2 array of numbers (±∞ allowed: it is clipped); NaN has no place
     on the unit disc, and would reach MuJoCo as a NaN command, which resets its world."""
-    array, kind = None, type(action).__name__
-    if action is not None and not isinstance(action, str | bytes):
-        try:
-            raw = np.asarray(action)
-        except (TypeError, ValueError, OverflowError):
-            raw = None
-        if raw is not None:
-            kind = f"{kind} of {raw.dtype}"
-            # complex parts would be dropped, an integer beyond float range is an object
-            if raw.dtype.kind in "biuf":
-                array = raw.astype(float)
+    array, reason = v.real_array(action)
     if array is None:
-        raise InputError("action", f"must be an array of real numbers of shape {shape}, got "
-                                   f"{kind}")
+        raise InputError("action", f"must be an array of real numbers of shape {shape}; the "
+                                   f"{type(action).__name__} given {reason}")
     if array.shape != shape:
         raise InputError("action", f"must have shape {shape} (robots × 2), got {array.shape}")
     if np.isnan(array).any():

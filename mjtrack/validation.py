@@ -95,6 +95,25 @@ def array(value, field: str, shape: tuple) -> np.ndarray:
     return out
 
 
+def real_array(value) -> tuple[np.ndarray | None, str]:
+    """``value`` as a float array when it holds real numbers, and '' — or None and why not:
+    'has masked entries', 'holds complex numbers' (a float conversion would drop their
+    imaginary parts) or 'is not an array of numbers' (None, text, a ragged list, an integer
+    beyond float range). For a plug-in's answers and actions, checked every step: unlike
+    :func:`array` it neither walks the leaves nor names them."""
+    if value is None or isinstance(value, str | bytes):
+        return None, "is not an array of numbers"
+    try:
+        if np.ma.is_masked(value):
+            return None, "has masked entries"
+        raw = np.asarray(value)
+        if raw.dtype.kind == "c":
+            return None, "holds complex numbers"
+        return raw.astype(float, copy=False), ""
+    except (TypeError, ValueError, OverflowError):
+        return None, "is not an array of numbers"
+
+
 def binary_matrix(value, field: str, shape: tuple) -> np.ndarray:
     out = array(value, field, shape)
     if not np.all((out == 0) | (out == 1)):

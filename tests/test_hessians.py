@@ -45,21 +45,24 @@ def moved(problem, seed):
     return problem.robots + rng.normal(scale=0.5, size=problem.robots.shape)
 
 
+def assert_blocks_match_the_gradient(problem, term: int, value, seed: int):
+    """hessian_blocks' ``term`` (0 f_j, 1 g, 2 log h_i) at a moved x against central
+    differences of ``value(x, gradient=True)``'s gradient."""
+    x = moved(problem, seed)
+    blocks = problem.hessian_blocks(problem.linearise(x))[term]
+    assert blocks is not None
+    numeric = jacobian_blocks(lambda y: value(y, gradient=True)[1], x)
+    assert relative_error(sym2.matrix(blocks), numeric) <= 1e-5
+
+
 @pytest.mark.parametrize("problem", list(instances()))
 def test_tracking_hessian_blocks(problem):
-    x = moved(problem, 0)
-    hess_f, _, _ = problem.hessian_blocks(problem.linearise(x))
-    numeric = jacobian_blocks(lambda y: problem.tracking_error(y, gradient=True)[1], x)
-    assert relative_error(sym2.matrix(hess_f), numeric) <= 1e-5
+    assert_blocks_match_the_gradient(problem, 0, problem.tracking_error, 0)
 
 
 @pytest.mark.parametrize("problem", [p for p in instances() if p.has_risk_constraint])
 def test_sog_hessian_blocks(problem):
-    x = moved(problem, 1)
-    _, hess_g, _ = problem.hessian_blocks(problem.linearise(x))
-    assert hess_g is not None
-    numeric = jacobian_blocks(lambda y: problem.sog_trace_inverse(y, gradient=True)[1], x)
-    assert relative_error(sym2.matrix(hess_g), numeric) <= 1e-5
+    assert_blocks_match_the_gradient(problem, 1, problem.sog_trace_inverse, 1)
 
 
 def test_enough_instances_with_each_term():
@@ -70,11 +73,7 @@ def test_enough_instances_with_each_term():
 
 @pytest.mark.parametrize("problem", list(instances()))
 def test_log_robot_risk_hessian_blocks(problem):
-    x = moved(problem, 2)
-    _, _, hess_h = problem.hessian_blocks(problem.linearise(x))
-    assert hess_h is not None
-    numeric = jacobian_blocks(lambda y: problem.log_robot_risk(y, gradient=True)[1], x)
-    assert relative_error(sym2.matrix(hess_h), numeric) <= 1e-5
+    assert_blocks_match_the_gradient(problem, 2, problem.log_robot_risk, 2)
 
 
 def test_the_cone_floor_caps_only_the_tangential_term():

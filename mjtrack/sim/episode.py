@@ -13,6 +13,7 @@ from mjtrack.model.problem import Evaluation, StepProblem
 from mjtrack.scenario import Scenario
 from mjtrack.sim.environment import Environment, Transition
 from mjtrack.sim.log import EpisodeLog, StepRecord
+from mjtrack.validation import real_array
 
 
 @dataclass(frozen=True)
@@ -58,15 +59,10 @@ def _bad_start(problem: StepProblem, start) -> str:
     """'' when ``start`` can be the problem's ``x_start``: N×p finite real numbers, as a step
     file holds it (a dumped step must reproduce the run's answer); else why not."""
     shape = problem.robots.shape
-    refusal = f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
-    if isinstance(start, str | bytes):
-        return refusal
-    try:
-        if np.ma.is_masked(start) or np.asarray(start).dtype.kind == "c":
-            return refusal
-        start = np.asarray(start, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        return refusal
+    array, _ = real_array(start)
+    if array is None:
+        return f"warm_start returned a {type(start).__name__}, not {shape} real numbers"
+    start = array
     if start.shape != shape:
         return f"warm_start returned shape {start.shape}, expected {shape}"
     if not np.isfinite(start).all():
