@@ -440,15 +440,17 @@ def cmd_reproduce(args) -> int:
                                 rho3=args.rho3, video_size=size, video=not args.no_video,
                                 progress=bar, say=say)
     summary = reproduction.run(args.experiments)
-    for experiment in ("exp1", "exp2"):
+    for experiment in ("exp1", "exp2", "obstacles"):
         for arm, figures in summary.get(experiment, {}).items():
+            unseen = (f", a target unseen in {format_stat(figures['unseen_steps'])} steps"
+                      if experiment == "obstacles" else "")
             say(f"{experiment} {arm:10s}: {plural(figures['seeds'], 'run')}, failures "
                 f"{format_stat(figures['failures'])}, final Δ "
                 f"{format_stat(figures['final_delta'])}, mean Tr(P) "
                 f"{format_stat(figures['mean_trace_P'])}, distance "
                 f"{format_stat(figures['mean_distance'])}, unobservable in "
                 f"{figures['unobservable_runs']}, losing a robot in "
-                f"{figures['runs_losing_a_robot']}")
+                f"{figures['runs_losing_a_robot']}{unseen}")
     if "tradeoff" in summary:
         for mode, curve in summary["tradeoff"].items():
             say(f"tradeoff {mode}: " + "  ".join(
@@ -588,11 +590,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_video_options(p)
     p.set_defaults(func=cmd_render)
 
-    p = command("reproduce", help="the paper's experiments as ensembles: figures, video, "
-                                  "summary.json")
-    p.add_argument("experiments", nargs="+", choices=["exp1", "exp2", "tradeoff", "all"])
-    p.add_argument("--seeds", type=int, help="runs per arm (default 10 for exp1 and exp2, "
-                                             "3 per Δ for tradeoff)")
+    p = command("reproduce", help="the paper's experiments (and the obstacles one) as "
+                                  "ensembles: figures, videos, summary.json, report.html")
+    p.add_argument("experiments", nargs="+",
+                   choices=["exp1", "exp2", "tradeoff", "obstacles", "all"])
+    p.add_argument("--seeds", type=int, help="runs per arm (default 10 for exp1, exp2 and "
+                                             "obstacles, 3 per Δ for tradeoff)")
     p.add_argument("--out", default="renders/reproduce", help="default renders/reproduce")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int,
@@ -603,11 +606,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--deltas", type=float, nargs="+", metavar="Δ",
                    help="the trade-off's fixed Δ values (default 0.05 … 3)")
     p.add_argument("--rho3", type=float,
-                   help="the robot-risk arm's per-robot bound ρ3 (default 0.002)")
+                   help="the per-robot bound ρ3 of exp1's and exp2's robot-risk arm and of "
+                        "the obstacles arms that keep it (default 0.002)")
     p.add_argument("--size", default="1920x720",
-                   help="the exp1 video's WIDTHxHEIGHT, 3 even-width panes (default 1920x720)")
+                   help="the videos' WIDTHxHEIGHT, 3 even-width panes (default 1920x720)")
     p.add_argument("--no-video", action="store_true",
-                   help="skip the exp1 side-by-side video (the longest part of exp1)")
+                   help="skip the side-by-side videos of exp1 and obstacles (the longest "
+                        "part of each)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)
 

@@ -227,16 +227,25 @@ def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
     summary = Reproduction(tmp_path, seeds=2, steps=4, deltas=(0.1, 1.0), workers=1,
                            rho3=0.003, video_size=(384, 240), progress=Bar,
                            say=lambda _: None).run(["all"])
-    assert set(bars) == {"exp1", "exp1 video", "exp2", "tradeoff"}
+    assert set(bars) == {"exp1", "exp1 video", "exp2", "tradeoff", "obstacles",
+                         "obstacles video"}
     assert all(bar.done == bar.total and bar.closed for bar in bars.values())
     assert bars["tradeoff"].total == 2 * 2 * 2 and bars["exp1 video"].total == 13
+    assert bars["obstacles"].total == 2 * 3 and bars["obstacles video"].total == 13
     for name in ("exp1/trails.png", "exp1/trace_P.png", "exp1/comparison.png",
                  "exp1/distance.png", "exp1/ensemble.png", "exp2/ensemble.png",
-                 "tradeoff/tradeoff.png"):
+                 "tradeoff/tradeoff.png", "obstacles/trails.png", "obstacles/ensemble.png",
+                 "obstacles/unseen.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-    video = imageio.get_reader(tmp_path / "exp1" / "side_by_side.mp4")
-    assert video.get_data(0).shape == (240, 384, 3)
-    video.close()
+    for experiment in ("exp1", "obstacles"):
+        video = imageio.get_reader(tmp_path / experiment / "side_by_side.mp4")
+        assert video.get_data(0).shape == (240, 384, 3)
+        video.close()
+    for arm, rho3, program_sees in (("obstacle-blind", 0.003, False), ("visibility", None, True),
+                                    ("visibility+robot-risk", 0.003, True)):
+        log = EpisodeLog.load(tmp_path / "obstacles" / f"{arm}-run0")
+        assert log.scenario == "cluttered-exp1" and log.team.params.rho3 == rho3
+        assert (log.team.obstacles is not None) == program_sees
     for arm in ARM_NAMES:
         log = EpisodeLog.load(tmp_path / "exp1" / f"{arm}-run0")
         assert log.team.params.rho3 == (0.003 if arm == "robot-risk" else None)
@@ -253,6 +262,15 @@ def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
                          "first_unobservable_step"):
                 assert set(arm[name]) == {"mean", "std"}
             assert isinstance(arm["mean_trace_P"]["mean"], float)
+    assert list(written["obstacles"]) == ["obstacle-blind", "visibility",
+                                          "visibility+robot-risk"]
+    for arm in written["obstacles"].values():
+        assert set(ARM_FIELDS) <= set(arm) and arm["seeds"] == 2
+        for name in ("unseen_steps", "longest_unseen", "obstacle_contacts",
+                     "blocked_detection_share"):
+            assert set(arm[name]) == {"mean", "std"}
+    assert written["meta"]["seeds"]["obstacles"] == 2
+    assert set(written["meta"]["timings_s"]) >= {"obstacles", "obstacles video"}
     assert set(written["tradeoff"]) == {"failures_off", "failures_on"}
     for curve in written["tradeoff"].values():
         assert curve["delta"] == [0.1, 1.0]

@@ -2,6 +2,7 @@
 folder's own files), every figure and video loads in headless Chromium, the video's duration
 is the episode's; reproduce --no-video makes none."""
 
+import html
 import json
 import os
 import re
@@ -14,6 +15,7 @@ import pytest
 
 from mjtrack.cli import add_run_options
 from mjtrack.experiments.compare import Comparison, parse_arms
+from mjtrack.experiments.ensemble import format_stat
 from mjtrack.experiments.reproduce import Reproduction
 
 STEPS = 6
@@ -58,7 +60,7 @@ class Links(HTMLParser):
 def reproduced(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
     Reproduction(out, seeds=1, steps=STEPS, deltas=[0.5], video_size=(384, 240), workers=1,
-                 say=lambda _: None).run(["exp1", "tradeoff"])
+                 say=lambda _: None).run(["exp1", "tradeoff", "obstacles"])
     return out
 
 
@@ -86,13 +88,19 @@ def assert_self_contained(folder: Path) -> Links:
 def test_reproduce_report_links_the_folders_tables_figures_and_video(reproduced):
     links = assert_self_contained(reproduced)
     names = {Path(link).name for link in links.links}
-    for figure in ("ensemble", "trails", "comparison", "trace_P", "distance", "tradeoff"):
+    for figure in ("ensemble", "trails", "comparison", "trace_P", "distance", "tradeoff",
+                   "unseen"):
         assert {f"{figure}.png", f"{figure}.svg", f"{figure}.pdf"} <= names
-    assert "side_by_side.mp4" in names
+    assert {"exp1/side_by_side.mp4", "obstacles/side_by_side.mp4",
+            "obstacles/trails.png"} <= set(links.links)
     page = (reproduced / "report.html").read_text()
     summary = json.loads((reproduced / "summary.json").read_text())
-    for arm, figures in summary["exp1"].items():
-        assert f"<td>{arm}</td><td>{figures['seeds']}</td>" in page
+    for experiment in ("exp1", "obstacles"):
+        for arm, figures in summary[experiment].items():
+            assert f"<td>{html.escape(arm)}</td><td>{figures['seeds']}</td>" in page
+    assert "Obstacles: cluttered-exp1" in page and "steps with a target unseen" in page
+    unseen = summary["obstacles"]["visibility"]["unseen_steps"]
+    assert f"<td>{format_stat(unseen)}</td>" in page
     versions = summary["meta"]["versions"]
     assert f"mjtrack {versions['mjtrack']}" in page and f"MuJoCo {versions['mujoco']}" in page
 
@@ -134,12 +142,12 @@ def test_every_figure_loads_and_the_video_plays_in_chromium(which, request, tmp_
     folder = request.getfixturevalue(which)
     checks = chromium_checks(folder, tmp_path)
     assert checks["images"] and all(image["width"] > 0 for image in checks["images"]), checks
-    assert len(checks["videos"]) == 1
-    video = checks["videos"][0]
-    assert video["played"] is True and video["error"] is None and video["width"] > 0, video
-    # frames at 30 fps from t = 0 to the episode's end inclusive: one frame longer
-    episode = STEPS * 0.1
-    assert episode <= video["duration"] <= episode + 1.5 / 30, video
+    assert len(checks["videos"]) == (2 if which == "reproduced" else 1)
+    for video in checks["videos"]:
+        assert video["played"] is True and video["error"] is None and video["width"] > 0, video
+        # frames at 30 fps from t = 0 to the episode's end inclusive: one frame longer
+        episode = STEPS * 0.1
+        assert episode <= video["duration"] <= episode + 1.5 / 30, video
 
 
 def test_reproduce_no_video_makes_none(tmp_path, capsys, monkeypatch):
@@ -148,10 +156,11 @@ def test_reproduce_no_video_makes_none(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(style, "save", lambda fig, path: path)  # figures: not the point here
     out = tmp_path / "out"
-    assert main(["reproduce", "exp1", "--seeds", "1", "--steps", "3", "--no-video",
-                 "--workers", "1",
+    assert main(["reproduce", "exp1", "obstacles", "--seeds", "1", "--steps", "3",
+                 "--no-video", "--workers", "1",
                  "--out", str(out), "--quiet"]) == 0
     assert not list(out.rglob("*.mp4"))
     assert (out / "exp1" / "risk-aware-run0" / "episode.npz").exists()
+    assert (out / "obstacles" / "visibility-run0" / "episode.npz").exists()
     assert "<video" not in (out / "report.html").read_text()
     assert "report.html" in capsys.readouterr().out

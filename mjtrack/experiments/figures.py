@@ -167,6 +167,35 @@ def ensemble_bands(ensemble: Ensemble, path: Path) -> Path:
 
 
 @style.styled
+def unseen_per_arm(ensemble: Ensemble, path: Path) -> Path:
+    """Among obstacles (MODEL.md §13): per step, the share of each arm's runs in which some
+    target was seen by no robot, and over the steps so far the mean number of such steps
+    (± 1 std over runs)."""
+    fig = style.figure(7, 5.2)
+    axes = fig.subplots(2, 1, sharex=True)
+    styles = style.arm_styles(ensemble.arms)
+    drawn = [arm for arm in ensemble.arms if ensemble.runs[arm]]
+    for arm in drawn:
+        unseen = np.stack([run.series["unseen_targets"] for run in ensemble.runs[arm]]) > 0
+        colour, line, marker = styles[arm]
+        label = f"{arm} ({len(unseen)} runs)"
+        steps = np.arange(unseen.shape[1])
+        axes[0].plot(steps, unseen.mean(axis=0), color=colour, ls=line, lw=1.0, label=label)
+        running = np.cumsum(unseen, axis=1)
+        _band(axes[1], {"mean": running.mean(axis=0), "std": running.std(axis=0),
+                        "min": running.min(axis=0), "max": running.max(axis=0)},
+              styles[arm], label)
+    axes[0].set_ylabel("runs with a target\nseen by no robot")
+    axes[0].set_ylim(-0.03, 1.03)
+    axes[1].set_ylabel("steps with a target\nseen by no robot, so far")
+    axes[1].set_xlabel("control step")
+    fig.suptitle(f"{ensemble.scenario}: hard line of sight in the simulator (paired seeds)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3))
+    return style.save(fig, path)
+
+
+@style.styled
 def tradeoff(curves: dict[str, dict], path: Path) -> Path:
     """The paper's trade-off figure: Tr(P)⁻¹ and Tr(O_Π) of the generated configurations
     against the hand-fixed Δ, failures off and on (mean ± 1 std over runs)."""

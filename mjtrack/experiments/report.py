@@ -42,6 +42,15 @@ SUMMARY_COLUMNS = (
     ("runs losing a robot", lambda arm: f"{arm['runs_losing_a_robot']}/{arm['seeds']}"),
 )
 """The columns of an arm's row: ensemble figures as mean ± std over its runs."""
+OBSTACLE_COLUMNS = (
+    ("steps with a target unseen", lambda arm: format_stat(arm["unseen_steps"])),
+    ("longest unseen stretch", lambda arm: format_stat(arm["longest_unseen"])),
+    ("robot–obstacle contacts", lambda arm: format_stat(arm["obstacle_contacts"])),
+    ("detections blocked", lambda arm: format_stat(arm["blocked_detection_share"])),
+)
+"""The obstacles experiment's further columns (MODEL.md §13): steps in which a target was seen
+by no robot, the longest such stretch, (robot, step) contacts with an obstacle and the share
+of detection draws an obstacle hid."""
 
 
 def text(value) -> str:
@@ -135,6 +144,23 @@ def reproduction(folder, summary: dict) -> Path:
                       figure(folder, sub / "distance.png", "Run 0: each robot's distance to "
                              "its nearest target")]
         sections.append("".join(parts))
+    if "obstacles" in summary:
+        sub = folder / "obstacles"
+        sections.append("".join([
+            "<h2>Obstacles: cluttered-exp1 (MODEL.md §13)</h2>",
+            f"<p>{meta['seeds']['obstacles']} paired runs per arm; hard line of sight in the "
+            "simulator; the arms: the program blind to the obstacles, soft visibility "
+            "without the per-robot bound of §12, and the §13 program (soft visibility with "
+            "that bound). Mean ± standard deviation over runs.</p>",
+            arms_table(summary["obstacles"], extra=OBSTACLE_COLUMNS),
+            figure(folder, sub / "unseen.png", "Targets seen by no robot: the share of runs "
+                   "per step, and the steps so far (mean ± 1 std over runs)"),
+            figure(folder, sub / "ensemble.png", "Team tracking error, sensing margin and "
+                   "sensors lost: mean ± 1 std over runs"),
+            figure(folder, sub / "trails.png", "Run 0 of each arm: paths among the "
+                   "obstacles over the risk field at the last step"),
+            video(folder, sub / "side_by_side.mp4", "Run 0 of each arm, side by side, "
+                  "replayed from the logs: walls, sight lines, targets unseen")]))
     if "tradeoff" in summary:
         rows = []
         for mode, curve in summary["tradeoff"].items():

@@ -1,5 +1,6 @@
 """``mjtrack reproduce``: the paper's two experiments and its trade-off study as ensembles,
-their figures, the exp1 side-by-side video, ``summary.json`` and ``report.html``."""
+and beyond the paper the obstacles experiment of MODEL.md §13 on ``cluttered-exp1``; their
+figures, the exp1 and obstacles side-by-side videos, ``summary.json`` and ``report.html``."""
 
 
 import time
@@ -14,9 +15,10 @@ from mjtrack.errors import InputError
 from mjtrack.experiments import figures, report
 from mjtrack.experiments.ensemble import Arm, Ensemble, run_reported
 
-EXPERIMENTS = ("exp1", "exp2", "tradeoff")
-SCENARIOS = {"exp1": "paper-exp1", "exp2": "paper-exp2", "tradeoff": "paper-exp1"}
-DEFAULT_SEEDS = {"exp1": 10, "exp2": 10, "tradeoff": 3}
+EXPERIMENTS = ("exp1", "exp2", "tradeoff", "obstacles")
+SCENARIOS = {"exp1": "paper-exp1", "exp2": "paper-exp2", "tradeoff": "paper-exp1",
+             "obstacles": "cluttered-exp1"}
+DEFAULT_SEEDS = {"exp1": 10, "exp2": 10, "tradeoff": 3, "obstacles": 10}
 TRADEOFF_DELTAS = (0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
 DEFAULT_RHO3 = 0.002
 ARM_FIELDS = ("seeds", "failures", "final_delta", "mean_trace_P", "mean_distance",
@@ -29,6 +31,16 @@ def paper_arms(rho3: float = DEFAULT_RHO3) -> tuple[Arm, ...]:
     risk-aware program with the per-robot risk bound ρ3 (MODEL.md §12)."""
     return (Arm.of("risk-aware"), Arm.of("no-risk", risk_aware=False),
             Arm.of("robot-risk", robot_risk=rho3))
+
+
+def obstacle_arms(rho3: float = DEFAULT_RHO3) -> tuple[Arm, ...]:
+    """The obstacles experiment's arms (MODEL.md §13): the program blind to the obstacles
+    (the world keeps them), soft visibility without the per-robot bound of §12, and the §13
+    program, soft visibility with that bound (ρ3, as cluttered-exp1 bundles it by
+    default)."""
+    return (Arm.of("obstacle-blind", obstacle_blind=True, robot_risk=rho3),
+            Arm.of("visibility", robot_risk="off"),
+            Arm.of("visibility+robot-risk", robot_risk=rho3))
 
 
 def tradeoff_arms(deltas, failure_scale: float) -> list[Arm]:
@@ -65,10 +77,10 @@ def arm_summary(ensemble: Ensemble, arm: str) -> dict:
 class Reproduction:
     """Runs the chosen experiments into ``out``; ``steps`` shortens every run and
     ``deltas`` replaces the trade-off's Δ values (both for quick checks); ``rho3`` is the
-    robot-risk arm's bound (default 0.002). ``video_size`` must split into one even-width
-    pane per arm; ``video`` False skips that video. ``progress(name, total)``, when given,
-    returns a bar (``update(1)``, ``close()``) for each ensemble's runs and for the video's
-    frames."""
+    per-robot bound of the robot-risk arm and of the obstacles experiment's arms that keep
+    it (default 0.002). ``video_size`` must split into one even-width pane per arm;
+    ``video`` False skips the videos. ``progress(name, total)``, when given, returns a bar
+    (``update(1)``, ``close()``) for each ensemble's runs and for each video's frames."""
 
     def __init__(self, out, seeds: int | None = None, workers: int | None = None,
                  dask: str | None = None, steps: int | None = None, deltas=None,
@@ -98,6 +110,7 @@ class Reproduction:
         limits.check_magnitudes(rho3, "rho3")
         self.rho3 = rho3
         self.arms = paper_arms(rho3)
+        self.obstacle_arms = obstacle_arms(rho3)
         check_options(30, video_size, 0, 1.0, len(self.arms))
         self.video_size = video_size
         self.video = video
@@ -121,39 +134,66 @@ class Reproduction:
         return ensemble
 
     def exp1(self) -> dict:
-        from mjtrack.render import EpisodeVideo
-
         folder = self.out / "exp1"
         folder.mkdir(parents=True, exist_ok=True)
         ensemble = self._ensemble("exp1", self.arms, keep_logs=1)
-        logs = {arm: runs[0].log for arm, runs in ensemble.runs.items()
-                if runs and runs[0].index == 0}
+        logs = self._run_zero(ensemble, self.arms, folder)
         figures.ensemble_bands(ensemble, folder / "ensemble.png")
-        if len(logs) == len(self.arms):
-            with signals.held():
-                for arm, log in logs.items():
-                    log.save(folder / f"{arm}-run0")
+        if logs:
             figures.trails_side_by_side(logs, folder / "trails.png")
             figures.traces_per_arm(logs, folder / "trace_P.png")
             figures.comparison(logs, folder / "comparison.png")
             figures.distances(logs, folder / "distance.png")
-        if len(logs) == len(self.arms) and self.video:
-            video = EpisodeVideo(list(logs.values()), size=self.video_size,
-                                 labels=list(logs))
-            started = time.perf_counter()
-            bar = self.progress("exp1 video", video.n_frames) if self.progress else None
-            try:
-                with signals.undisguised():
-                    video.write(folder / "side_by_side.mp4",
-                                progress=(lambda _: bar.update(1)) if bar else None)
-            finally:
-                if bar is not None:
-                    bar.close()
-            self.timings["exp1 video"] = time.perf_counter() - started
-        if len(logs) < len(self.arms):
+            self._video("exp1", logs, folder)
+        else:
             self.say("exp1: run 0 failed in an arm; its trails, video and comparison "
                      "figures are not drawn")
         return {arm.name: arm_summary(ensemble, arm.name) for arm in self.arms}
+
+    def obstacles(self) -> dict:
+        """MODEL.md §13 on cluttered-exp1, the three arms of :func:`obstacle_arms` on paired
+        seeds: the ensemble bands, run 0's trails over the obstacles and its video."""
+        folder = self.out / "obstacles"
+        folder.mkdir(parents=True, exist_ok=True)
+        ensemble = self._ensemble("obstacles", self.obstacle_arms, keep_logs=1)
+        logs = self._run_zero(ensemble, self.obstacle_arms, folder)
+        figures.ensemble_bands(ensemble, folder / "ensemble.png")
+        if logs:
+            figures.trails_side_by_side(logs, folder / "trails.png")
+            figures.unseen_per_arm(ensemble, folder / "unseen.png")
+            self._video("obstacles", logs, folder)
+        else:
+            self.say("obstacles: run 0 failed in an arm; its trails and video are not drawn")
+        return {arm.name: arm_summary(ensemble, arm.name) for arm in self.obstacle_arms}
+
+    def _run_zero(self, ensemble: Ensemble, arms, folder: Path) -> dict:
+        """Run 0's log of every arm, saved into ``folder``; {} where some arm's failed."""
+        logs = {arm: runs[0].log for arm, runs in ensemble.runs.items()
+                if runs and runs[0].index == 0}
+        if len(logs) < len(arms):
+            return {}
+        with signals.held():
+            for arm, log in logs.items():
+                log.save(folder / f"{arm}-run0")
+        return logs
+
+    def _video(self, name: str, logs: dict, folder: Path) -> None:
+        """Run 0 of every arm side by side (``side_by_side.mp4``), unless videos are off."""
+        from mjtrack.render import EpisodeVideo
+
+        if not self.video:
+            return
+        video = EpisodeVideo(list(logs.values()), size=self.video_size, labels=list(logs))
+        started = time.perf_counter()
+        bar = self.progress(f"{name} video", video.n_frames) if self.progress else None
+        try:
+            with signals.undisguised():
+                video.write(folder / "side_by_side.mp4",
+                            progress=(lambda _: bar.update(1)) if bar else None)
+        finally:
+            if bar is not None:
+                bar.close()
+        self.timings[f"{name} video"] = time.perf_counter() - started
 
     def exp2(self) -> dict:
         folder = self.out / "exp2"
@@ -204,7 +244,8 @@ class Reproduction:
             "workers": self.workers, "dask": self.dask,
             "wall_s": time.perf_counter() - started,
             "timings_s": self.timings,
-            **provenance.record([arm.controller for arm in self.arms], bool(self.dask)),
+            **provenance.record([arm.controller for arm in (*self.arms, *self.obstacle_arms)],
+                                bool(self.dask)),
         }
         outputs.write_text(self.out / "summary.json", textio.dumps(summary, indent=1) + "\n")
         report.reproduction(self.out, summary)
