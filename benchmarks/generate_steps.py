@@ -8,8 +8,16 @@ From episodes (``--episodes``): run headless episodes of the bundled scenarios (
 no-risk and per-robot risk with reproduce's ρ3, ``scp``) and save the program of every
 ``--every``-th step, ``log.step_problem(t)``: the problems an episode really poses.
 
+From obstacle episodes (``--obstacles``, MODEL.md §13): ``cluttered-exp1`` in the three arms
+of ``mjtrack reproduce obstacles`` (the obstacle-blind program, soft visibility without the
+per-robot bound, the §13 program) and ``street-grid`` in the same three arms, ``scp``. The
+blind arms' own programs have no obstacles (they are the paper's program); their files pose
+the §13 program at the states the blind run reached (in street-grid robots pressed against
+walls, starts that break clearance), without a warm start.
+
     python benchmarks/generate_steps.py [OUT_DIR] [--seed S]
     python benchmarks/generate_steps.py OUT_DIR --episodes [--scenarios A B ...] [--every K]
+    python benchmarks/generate_steps.py OUT_DIR --obstacles [--seeds S ...] [--every K]
 """
 
 import argparse
@@ -62,6 +70,43 @@ def from_episodes(out: Path, scenario_names=EPISODE_SCENARIOS, every: int = 5,
     return written
 
 
+OBSTACLE_EPISODES = (
+    ("cluttered-exp1", "blind", {"obstacle_blind": True}),
+    ("cluttered-exp1", "softvis", {"robot_risk": "off"}),
+    ("cluttered-exp1", "program", {}),
+    ("street-grid", "blind", {"obstacle_blind": True}),
+    ("street-grid", "softvis", {"robot_risk": "off"}),
+    ("street-grid", "program", {}),
+)
+"""(scenario, arm, run options) of the obstacle episodes (``--obstacles``)."""
+
+
+def from_obstacle_episodes(out: Path, seeds=(0,), every: int = 25,
+                           steps: int | None = None) -> list[Path]:
+    """Step files ``<scenario>-<arm>-s<seed>-t<step>.json`` of :data:`OBSTACLE_EPISODES`."""
+    from mjtrack import controllers
+    from mjtrack import scenario as scenarios
+    from mjtrack.sim.episode import run_episode
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, arm, options in OBSTACLE_EPISODES:
+        for seed in seeds:
+            sc = scenarios.load(name).with_options(seed=seed, steps=steps, **options)
+            log = run_episode(sc, controllers.create("scp", sc.n_robots, sc.n_targets))
+            posed = scenarios.load(name).with_options(**{k: v for k, v in options.items()
+                                                         if k != "obstacle_blind"})
+            team = posed.team_model()
+            for t in range(every - 1, log.steps, every):
+                problem = (team.problem(log.robots[t], log.gamma[t], log.predicted_mean[t],
+                                        log.predicted_cov[t], margin=float(log.delta[t]))
+                           if sc.program.obstacle_blind else log.step_problem(t))
+                path = out / f"{name}-{arm}-s{seed}-t{t:04d}.json"
+                problem.save(path)
+                written.append(path)
+    return written
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("out", nargs="?", default="renders/bench-steps")
@@ -70,10 +115,17 @@ if __name__ == "__main__":
     parser.add_argument("--episodes", action="store_true",
                         help="dump the steps of closed-loop episodes instead")
     parser.add_argument("--scenarios", nargs="+", default=list(EPISODE_SCENARIOS))
-    parser.add_argument("--every", type=int, default=5, help="keep every K-th step")
+    parser.add_argument("--obstacles", action="store_true",
+                        help="dump the steps of the obstacle episodes instead")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0],
+                        help="the obstacle episodes' seeds")
+    parser.add_argument("--every", type=int, default=None,
+                        help="keep every K-th step (default 5; 25 for --obstacles)")
     args = parser.parse_args()
-    if args.episodes:
-        files = from_episodes(Path(args.out), args.scenarios, args.every,
+    if args.obstacles:
+        files = from_obstacle_episodes(Path(args.out), args.seeds, args.every or 25)
+    elif args.episodes:
+        files = from_episodes(Path(args.out), args.scenarios, args.every or 5,
                               seed=0 if args.seed is None else args.seed)
     else:
         files = generate(Path(args.out), 2026 if args.seed is None else args.seed)
