@@ -18,6 +18,7 @@ why pyproject.toml bounds both packages to those series; a test holds this path 
 package's own Python interface.
 """
 
+import importlib.metadata
 import importlib.util
 from pathlib import Path
 
@@ -40,6 +41,22 @@ SETTINGS_WORDS = 64
 """Room for a settings struct (OSQP 1.0's is 192 bytes, DAQP 0.11's 136): the C code writes
 all of it, so the buffer is larger than either."""
 INFO_BYTES = 152  # sizeof(OSQPInfo) in OSQP 1.0
+SERIES = {"osqp": ("1.0.", "1.1."), "daqp": ("0.11.",)}
+"""The releases whose structs sit at these offsets (pyproject.toml's bounds, checked again at
+import: an install with ``--no-deps`` can bring any version, and a struct written at the wrong
+offsets corrupts answers without an error)."""
+
+
+def check_versions(version=importlib.metadata.version) -> None:
+    """Refuse (ImportError, naming the package, its version and the series) an osqp or daqp
+    outside :data:`SERIES`; ``version`` maps a distribution's name to its version."""
+    for package, series in SERIES.items():
+        installed = version(package)
+        if not installed.startswith(series):
+            accepted = " or ".join(f"{prefix}x" for prefix in series)
+            raise ImportError(f"the compiled scp step needs {package} {accepted} (it writes "
+                              f"that series' C structs); {package} {installed} is installed: "
+                              f"reinstall with `make setup`, or run scp with compiled=False")
 
 
 def _library(package: str, pattern: str) -> str:
@@ -55,7 +72,9 @@ def _library(package: str, pattern: str) -> str:
 
 def load() -> None:
     """Make OSQP's and DAQP's C symbols resolvable by the compiled kernels (idempotent).
-    Found without importing either package's Python layer."""
+    Found without importing either package's Python layer; refused for releases outside
+    :data:`SERIES`."""
+    check_versions()
     llvm.load_library_permanently(_library("osqp", "ext_builtin*.so"))
     llvm.load_library_permanently(_library("daqp", "daqp*.so"))
 
