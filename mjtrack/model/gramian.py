@@ -43,11 +43,6 @@ def positive_definite(s: np.ndarray) -> np.ndarray:
     return low > RANK_TOLERANCE * np.maximum(1.0, high)
 
 
-def is_positive_definite(matrix: np.ndarray) -> bool:
-    """MODEL.md §7's rank test for one p×p matrix."""
-    return bool(positive_definite(sym2.components(matrix)))
-
-
 def observable(type_outer_sum: np.ndarray, powers: np.ndarray) -> bool:
     """Whether sensors with Σ hᵀh = ``type_outer_sum`` (p×p) observe every target.
 
