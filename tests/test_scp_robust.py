@@ -107,11 +107,11 @@ def test_the_extension_path_solves_as_osqps_python_interface(path):
     nu = controller._penalty(problem)
     pairs = controller._screened_pairs(problem, reach)
     lin = problem.linearise(problem.robots)
-    x, _, lin = controller._start(problem, reach, nu, lin,
-                                  controller._merit(problem, problem.robots, nu, lin))
+    x, _, lin, pinned = controller._start(problem, reach, nu, lin,
+                                          controller._merit(problem, problem.robots, nu, lin))
     curvature = controller._objective_curvature(problem, x, lin, reach)
     data = controller._qp_data(problem, x, lin, pairs, np.zeros(problem.n_robots), reach, nu,
-                               reach, curvature)
+                               reach, curvature, pinned=pinned)
     qp = sp.OsqpSubproblem(sp.Layout(problem.n_robots, problem.n_targets,
                                      problem.has_risk_constraint, pairs))
     p_values, q, a_values, lower, upper = qp._values(data)
