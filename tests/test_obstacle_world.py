@@ -285,9 +285,9 @@ def test_paired_arms_among_obstacles_see_the_same_targets_and_the_same_noise(mon
     drawn = []
     original = task.measurements
 
-    def recording(gamma, sensors, robots, targets, noise):
+    def recording(gamma, sensors, robots, targets, noise, height=None):
         drawn[-1].append(noise.copy())
-        return original(gamma, sensors, robots, targets, noise)
+        return original(gamma, sensors, robots, targets, noise, height)
 
     monkeypatch.setattr(task, "measurements", recording)
     sc = scenarios.load("cluttered-exp1").with_options(steps=25, seed=4)

@@ -209,9 +209,9 @@ def test_paired_arms_see_the_same_targets_and_the_same_noise(monkeypatch):
 
     drawn = []
 
-    def recording(gamma, sensors, robots, targets, noise):
+    def recording(gamma, sensors, robots, targets, noise, height=None):
         drawn[-1].append(noise.copy())
-        return task_measurements(gamma, sensors, robots, targets, noise)
+        return task_measurements(gamma, sensors, robots, targets, noise, height)
 
     task_measurements = task.measurements
     monkeypatch.setattr(task, "measurements", recording)
