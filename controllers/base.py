@@ -83,15 +83,19 @@ def hard_violations(problem: StepProblem, x: np.ndarray) -> dict[str, float]:
     return {"spacing": problem.spacing_violation(x), "clearance": problem.clearance_violation(x)}
 
 
-def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> str:
+def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution,
+                  at_x: dict[str, float] | None = None) -> str:
     """The first status of :data:`STATUSES` after ``controller_error`` that applies to an
     admissible answer, settled from the exact evaluation at x and x0 whatever the solution
     claims: an x that breaks a hard constraint x0 kept is ``solver_error`` (the solve failed
     to keep what it started with), one that still breaks a constraint x0 broke is
-    ``infeasible_start``; neither is ever ``optimal``."""
+    ``infeasible_start``; neither is ever ``optimal``. ``at_x`` is
+    :func:`hard_violations` at x when the caller has computed it."""
     if solution.solver_error:
         return "solver_error"
-    at_start, at_x = hard_violations(problem, problem.robots), hard_violations(problem, x)
+    at_start = hard_violations(problem, problem.robots)
+    if at_x is None:
+        at_x = hard_violations(problem, x)
     if any(at_x[name] > SPACING_TOLERANCE >= at_start[name] for name in at_x):
         return "solver_error"
     if any(at_x[name] > SPACING_TOLERANCE for name in at_x):
@@ -105,22 +109,30 @@ def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution) -> st
 
 def inadmissible(problem: StepProblem, x) -> str:
     """'' when x is an admissible answer (N×p, finite, within the move limit), else why not."""
+    return _admissibility(problem, x)[0]
+
+
+def _admissibility(problem: StepProblem, x) -> tuple[str, float]:
+    """:func:`inadmissible`'s reason and, for an x of the right shape, the largest
+    move excess max_i ‖x_i − x_i0‖ − d_m,i (NaN otherwise)."""
     array, reason = real_array(x)
     if array is None:
-        return f"x {reason}" + (f" (got {_kind(x)})" if reason.startswith("is not") else "")
+        shown = f" (got {_kind(x)})" if reason.startswith("is not") else ""
+        return f"x {reason}{shown}", float("nan")
     x = array
     if x.shape != problem.robots.shape:
-        return f"x has shape {x.shape}, expected {problem.robots.shape}"
+        return f"x has shape {x.shape}, expected {problem.robots.shape}", float("nan")
     if not np.isfinite(x).all():
-        return "x holds NaN or infinity"
+        return "x holds NaN or infinity", float("nan")
     excess = problem.move_excess(x)
     over = excess > MOVE_TOLERANCE * np.maximum(1.0, problem.move_limit)
+    largest = float(excess.max())
     if over.any():
         i = int(np.argmax(np.where(over, excess, -np.inf)))
         limit = (f"d_m = {problem.params.d_m:g}" if not isinstance(problem.params.d_m, tuple)
                  else f"robot {i}'s d_m = {problem.move_limit[i]:g}")
-        return f"x breaks the move limit {limit} by {excess[i]:.3g}"
-    return ""
+        return f"x breaks the move limit {limit} by {excess[i]:.3g}", largest
+    return "", largest
 
 
 def hold_position(problem: StepProblem) -> np.ndarray:
@@ -198,7 +210,7 @@ class Controller(abc.ABC):
     def _answer(self, problem: StepProblem, solution, elapsed: float) -> StepResult:
         if not isinstance(solution, Solution):
             raise _Refused(f"solve returned {_kind(solution)}, not a Solution")
-        reason = inadmissible(problem, solution.x)
+        reason, excess = _admissibility(problem, solution.x)
         if reason:
             raise _Refused(reason)
         x = np.array(solution.x, dtype=float)
@@ -210,9 +222,14 @@ class Controller(abc.ABC):
         flags = Solution(x, solver_error=bool(solution.solver_error),
                          max_iterations=bool(solution.max_iterations))
         diagnostics = _diagnostics(solution.diagnostics)
-        return StepResult(x=x, status=settle_status(problem, x, flags), solve_time_s=elapsed,
-                          evaluation=problem.evaluate(x), iterations=int(iterations),
-                          diagnostics=diagnostics)
+        # The move excess and hard violations at x serve the admissibility check, the status
+        # and the answer's max_violation alike: computed once.
+        at_x = hard_violations(problem, x)
+        worst = max(0.0, excess, *at_x.values())
+        return StepResult(x=x, status=settle_status(problem, x, flags, at_x),
+                          solve_time_s=elapsed,
+                          evaluation=problem.evaluate(x, max_violation=worst),
+                          iterations=int(iterations), diagnostics=diagnostics)
 
 
 def _diagnostics(value) -> dict:
