@@ -139,3 +139,21 @@ def test_a_clearance_out_of_a_robots_own_reach_gets_its_least_violation_row():
     start = signed_distance(problem.robots, Footprints.of(discs=[((0.0, 1.2), 1.0)]))[0, 0]
     assert bounds[0] == pytest.approx(start + 0.05 - LEAST_VIOLATION_SLACK, abs=1e-12)
     assert bounds[1] == problem.params.clearance
+
+
+def test_the_compiled_step_takes_each_robots_own_reach_as_its_python_loop_does():
+    """Robots with reaches of their own (the checker's kind of problem, paper-exp2's
+    constants): the compiled step (DAQP) and its Python loop agree to rounding, and both keep
+    every robot within its own reach, some of them on its edge."""
+    on_edge = 0
+    for seed in range(4):
+        problem = random_problem(np.random.default_rng(seed), 4, 2, paper="exp2",
+                                 own_reach=True, near_start=True)
+        compiled = SCPController(4, 2, backend="daqp").plan(problem)
+        loop = SCPController(4, 2, backend="daqp", compiled=False).plan(problem)
+        assert compiled.status == loop.status
+        assert np.max(np.abs(compiled.x - loop.x)) <= 1e-9
+        for answer in (compiled, loop):
+            assert np.all(problem.move_excess(answer.x) <= 1e-9)
+        on_edge += int(np.sum(problem.move_excess(compiled.x) > -1e-6))
+    assert on_edge >= 4
