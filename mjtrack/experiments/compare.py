@@ -22,6 +22,10 @@ LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
 VIDEO_SIZE = (1280, 720)
 COLUMNS = ("sensors lost", "final Δ", "team Tr(P)", "unobservable", "losing a robot",
            "closest robot", "solve ms")
+PHYSICAL_COLUMNS = ("arrival m mean/p95/max", "contacts r–r/r–o")
+ARRIVAL_SHOWN = 1e-3
+"""Metres: an arm whose robots all arrive this close to their plans (points land within
+1e-7 m) adds no arrival column."""
 
 
 class _ArmParser(NumbersAsValues):
@@ -81,6 +85,12 @@ def _as_typed(error: InputError, arm: Arm) -> str:
     if error.field in dict(arm.options):
         return f"--{error.field.replace('_', '-')}: {error.problem}"
     return str(error)
+
+
+def _mean(arm: dict, name: str) -> float:
+    """The mean over runs of a figure of an ARM (0 where no run has it)."""
+    value = arm.get(name, {"mean": None})["mean"]
+    return 0.0 if value is None else float(value)
 
 
 def compare_arm(ensemble: Ensemble, arm: str) -> dict:
@@ -219,17 +229,29 @@ class Comparison:
 
 def table(name: str, arms: dict[str, dict]) -> str:
     """The printed comparison of one scenario: a row per arm, mean ± std over its runs
-    where a figure is per run, counts of runs out of the runs that finished."""
+    where a figure is per run, counts of runs out of the runs that finished. Where robots
+    miss their plans (platforms of their own, MODEL.md §14: an arrival error over
+    ARRIVAL_SHOWN in some arm) or touch anything, two more columns: the arrival error's
+    mean, 95th percentile and largest value (m, each averaged over runs) and the contacts
+    robot–robot and robot–obstacle ((robot, step) pairs per run)."""
     rows = []
+    physical = any(_mean(arm, "arrival_error_max") > ARRIVAL_SHOWN
+                   or _mean(arm, "robot_contacts") > 0 or _mean(arm, "obstacle_contacts") > 0
+                   for arm in arms.values())
     for label, arm in arms.items():
         runs = arm["seeds"]
         solve = arm["median_solve_ms"]
-        rows.append((label, format_stat(arm["failures"]), format_stat(arm["final_delta"]),
-                     format_stat(arm["mean_trace_P"]), f"{arm['unobservable_runs']}/{runs}",
-                     f"{arm['runs_losing_a_robot']}/{runs}",
-                     format_stat(arm["closest_robot_distance"]),
-                     "n/a" if solve is None else f"{solve:.3g}"))
-    header = ("arm", *COLUMNS)
+        row = (label, format_stat(arm["failures"]), format_stat(arm["final_delta"]),
+               format_stat(arm["mean_trace_P"]), f"{arm['unobservable_runs']}/{runs}",
+               f"{arm['runs_losing_a_robot']}/{runs}",
+               format_stat(arm["closest_robot_distance"]),
+               "n/a" if solve is None else f"{solve:.3g}")
+        if physical:
+            row += ("/".join(f"{_mean(arm, f'arrival_error_{k}'):.2g}"
+                             for k in ("mean", "p95", "max")),
+                    f"{_mean(arm, 'robot_contacts'):.3g}/{_mean(arm, 'obstacle_contacts'):.3g}")
+        rows.append(row)
+    header = ("arm", *COLUMNS, *(PHYSICAL_COLUMNS if physical else ()))
     widths = [max(len(row[k]) for row in (header, *rows)) for k in range(len(header))]
     seeds = {arm["seeds"] + arm["failed_runs"] for arm in arms.values()}
     lines = [f"{name}: {'/'.join(map(str, sorted(seeds)))} paired seeds per arm "

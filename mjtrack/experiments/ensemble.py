@@ -159,7 +159,9 @@ class Ensemble:
         runs that lost a sensor, ``runs_losing_a_robot`` the runs in which some robot
         lost all its deployed sensors, and the obstacles' figures of MODEL.md §13
         (``unseen_steps``, ``longest_unseen``, ``obstacle_contacts``, ``target_contacts``,
-        ``blocked_detection_share``: :func:`~mjtrack.sim.metrics.run_figures`)."""
+        ``blocked_detection_share``) and the platforms' of MODEL.md §14
+        (``arrival_error_mean``, ``_p95``, ``_max``, ``robot_contacts``: each as
+        :func:`~mjtrack.sim.metrics.run_figures` has it)."""
         figures = [run.figures for run in self.runs[arm]]
         first = [f["first_unobservable_step"] for f in figures]
         out = {"seeds": len(figures),
@@ -173,7 +175,8 @@ class Ensemble:
         out["first_failure_step"] = stat(f["first_failure_step"] for f in figures)
         out["runs_losing_a_robot"] = sum(f["robots_lost"] > 0 for f in figures)
         for name in ("unseen_steps", "longest_unseen", "obstacle_contacts", "target_contacts",
-                     "blocked_detection_share"):
+                     "blocked_detection_share", "arrival_error_mean", "arrival_error_p95",
+                     "arrival_error_max", "robot_contacts"):
             out[name] = stat(f[name] for f in figures)
         return out
 

@@ -11,10 +11,11 @@ if TYPE_CHECKING:
 FIGURES = ("failures", "final_delta", "mean_trace_P", "mean_distance", "closest_robot_distance",
            "farthest_robot_distance", "first_unobservable_step", "first_failure_step",
            "tracking_quality", "safety", "robots_lost", "unseen_steps", "longest_unseen",
-           "obstacle_contacts", "target_contacts", "blocked_detection_share")
+           "obstacle_contacts", "target_contacts", "blocked_detection_share",
+           "arrival_error_mean", "arrival_error_p95", "arrival_error_max", "robot_contacts")
 SERIES = ("trace_P", "team_trace_P", "delta", "failures", "distance", "tracking_quality",
           "safety", "robot_sensors", "unseen_targets", "obstacle_contacts", "target_contacts",
-          "detections", "blocked_detections")
+          "detections", "blocked_detections", "arrival_error", "robot_contacts")
 
 
 def nearest_target_distance(robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -52,7 +53,9 @@ def run_series(log: "EpisodeLog") -> dict[str, np.ndarray]:
     posterior (K×M), ``team_trace_P`` their sum, ``tracking_quality`` and ``safety`` of the
     generated configuration, ``unseen_targets`` (:func:`unseen_targets`),
     ``obstacle_contacts`` the robots that touched an obstacle, ``detections`` the pairs
-    detected and ``blocked_detections`` those an obstacle hid. Per state t = 0..K: ``delta``
+    detected and ``blocked_detections`` those an obstacle hid, ``arrival_error`` how far each
+    robot arrived from its plan (×N, MODEL.md §14) and ``robot_contacts`` the robots that
+    touched another robot. Per state t = 0..K: ``delta``
     Δ, ``failures`` sensors lost so far, ``distance`` each robot's distance to its nearest
     true target and ``robot_sensors`` its working sensors Σ_l Γ_il (×N)."""
     trace = log.filter_trace()
@@ -69,7 +72,9 @@ def run_series(log: "EpisodeLog") -> dict[str, np.ndarray]:
             "obstacle_contacts": log.contacts[:, :n].sum(axis=1).astype(float),
             "target_contacts": log.contacts[:, n:].sum(axis=1).astype(float),
             "detections": log.detected.sum(axis=(1, 2)).astype(float),
-            "blocked_detections": log.blocked.sum(axis=(1, 2)).astype(float)}
+            "blocked_detections": log.blocked.sum(axis=(1, 2)).astype(float),
+            "arrival_error": log.arrival_error(),
+            "robot_contacts": log.robot_contacts.sum(axis=1).astype(float)}
 
 
 def run_figures(series: dict[str, np.ndarray]) -> dict:
@@ -86,7 +91,10 @@ def run_figures(series: dict[str, np.ndarray]) -> dict:
     (robot, step) pairs in which a robot touched an obstacle (``target_contacts`` the same
     of the targets) and ``blocked_detection_share`` the share of the detection draws that
     fell under the detection probability whose detection an obstacle blocked (None when
-    none fell under it)."""
+    none fell under it); and of the platforms (MODEL.md §14): ``arrival_error_mean``,
+    ``_p95`` and ``_max``, how far robots arrived from their plans (m, over every robot and
+    step), and ``robot_contacts``, the (robot, step) pairs in which a robot touched
+    another."""
     unobservable = np.flatnonzero(series["delta"] <= 0)
     failed = np.flatnonzero(series["failures"] > 0)
     per_robot = series["distance"].mean(axis=0)
@@ -108,6 +116,10 @@ def run_figures(series: dict[str, np.ndarray]) -> dict:
         "obstacle_contacts": int(series["obstacle_contacts"].sum()),
         "target_contacts": int(series["target_contacts"].sum()),
         "blocked_detection_share": blocked_share(series),
+        "arrival_error_mean": float(series["arrival_error"].mean()),
+        "arrival_error_p95": float(np.percentile(series["arrival_error"], 95)),
+        "arrival_error_max": float(series["arrival_error"].max()),
+        "robot_contacts": int(series["robot_contacts"].sum()),
     }
 
 
@@ -125,7 +137,7 @@ def episode_summary(log: "EpisodeLog") -> dict:
     figures = (run_figures(run_series(log)) if log.steps
                else {**dict.fromkeys(FIGURES), "failures": 0, "robots_lost": 0,
                      "unseen_steps": 0, "longest_unseen": 0, "obstacle_contacts": 0,
-                     "target_contacts": 0})
+                     "target_contacts": 0, "robot_contacts": 0})
     solved = log.solve_time[np.isfinite(log.solve_time)]
 
     def mean(values):

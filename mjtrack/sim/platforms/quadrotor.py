@@ -4,9 +4,10 @@ cascaded position–attitude–thrust controller (``models/robot/quadrotor.xml``
 Defaults: mass 1.325 kg, rotor layout and 0–13 N of thrust per rotor from mujoco_menagerie's
 Skydio X2 (``skydio_x2/x2.xml``); top speed 5 m/s, PX4's cruise speed (``MPC_XY_CRUISE``);
 tilt limit 30° = 0.5236 rad, ArduPilot's default lean angle (``ANGLE_MAX``). Chosen here: the
-altitude, 2.5 m (over the bundled scenarios' low walls), and the controller's rate, 100 Hz
-(one rate for the whole cascade; PX4 runs its attitude loop faster, which the physics cost of
-a Python loop rules out here).
+altitude, 2.5 m (over the bundled scenarios' low walls), and the controller's rate, 50 Hz
+for the whole cascade (PX4 runs its attitude loop at 250 Hz and more; at 50 Hz with the
+gains below the attitude settles in about 0.3 s, and a faster loop would cost a Python call
+per physics step).
 
 The controller (every 1/``control_rate`` s), after Lee, Leok and McClamroch (2010):
 
@@ -78,7 +79,7 @@ class Quadrotor(Platform):
     altitude: float = 2.5
     """The sensor's height above the targets (m), held in flight."""
     heading: float = 0.0
-    control_rate: float = 100.0
+    control_rate: float = 50.0
 
     @property
     def height(self) -> float:
