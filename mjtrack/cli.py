@@ -196,14 +196,15 @@ def cmd_solve_step(args) -> int:
     return each(args.files, solve)
 
 
-def run_folder(sc, controller: str) -> str:
+def run_folder(sc, controller: str, platform: str | None = None) -> str:
     """The default output folder name of a run:
-    ``<scenario>-<controller>[-no-risk][-rho3-RHO3][-obstacle-blind]-<seed>``, made a safe
-    file name."""
+    ``<scenario>-<controller>[-no-risk][-rho3-RHO3][-obstacle-blind][-point]-<seed>``, made a
+    safe file name (``platform``: the run's ``--platform``)."""
     rho3 = sc.program.parameters.rho3
     return outputs.safe_name(f"{sc.name}-{controller}{'' if sc.program.risk_aware else '-no-risk'}"
                              f"{'' if rho3 is None else f'-rho3-{rho3:g}'}"
                              f"{'-obstacle-blind' if sc.program.obstacle_blind else ''}"
+                             f"{'' if platform is None else f'-{platform}'}"
                              f"-{sc.seed}")
 
 
@@ -219,7 +220,8 @@ def cmd_run(args) -> int:
                                                       maximum=limits.STEPS)
     sc = scenarios.load(args.scenario).with_options(
         risk_aware=False if args.no_risk else None, seed=seed, steps=steps,
-        robot_risk=args.robot_risk, obstacle_blind=True if args.obstacle_blind else None)
+        robot_risk=args.robot_risk, obstacle_blind=True if args.obstacle_blind else None,
+        platform=args.platform)
     if args.dump_step is not None and not 0 <= args.dump_step < sc.steps:
         raise InputError("--dump-step", f"must be a step in 0..{sc.steps - 1}")
     video = None
@@ -228,7 +230,8 @@ def cmd_run(args) -> int:
 
         video = video_options(args)
         check_options(panes=1, **video)
-    out = Path(args.out) if args.out else Path("renders") / run_folder(sc, args.controller)
+    out = Path(args.out) if args.out else Path("renders") / run_folder(sc, args.controller,
+                                                                       args.platform)
     outputs.writable_folder(out, "--out")
     render_to = Path(args.render) if args.render else outputs.beside(out, ".mp4", "--render")
     if video is not None:
@@ -328,7 +331,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 def video_options(args) -> dict:
     return {"fps": args.fps, "size": parse_size(args.size), "trail": args.trail,
-            "speed": args.speed}
+            "speed": args.speed, "camera": args.camera}
 
 
 def _write_video(video, out, quiet: bool) -> None:
@@ -480,6 +483,9 @@ def add_run_options(p) -> None:
     p.add_argument("--obstacle-blind", action="store_true",
                    help="the program ignores the obstacles (no clearance, v = 1); the world "
                         "keeps them (MODEL.md §13)")
+    p.add_argument("--platform", choices=["point"],
+                   help="every robot the paper's point, a single integrator, its reach and "
+                        "height kept (MODEL.md §14)")
     p.add_argument("--steps", type=int)
 
 
@@ -520,6 +526,8 @@ def add_video_options(p) -> None:
                    help="control steps of trail behind each body (default 40)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="simulated seconds per video second (default 1)")
+    p.add_argument("--camera", choices=["top", "perspective"], default="top",
+                   help="top-down (default) or a tilted 3-D view of the same episode")
 
 
 DESCRIPTION = """\
@@ -569,7 +577,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_options(p)
     p.add_argument("--seed", type=int)
     p.add_argument("--out", help="output folder (default renders/<scenario>-<controller>"
-                                 "[-no-risk][-rho3-RHO3][-obstacle-blind]-<seed>)")
+                                 "[-no-risk][-rho3-RHO3][-obstacle-blind][-point]-<seed>)")
     p.add_argument("--dump-step", type=int, metavar="T",
                    help="also write step T's problem as a step file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -63,7 +63,8 @@ def parse_arm(text: str, add_run_options: Callable[[argparse.ArgumentParser], No
                                 f"{usage} (arms share compare's seeds and --out)")
     options = {"risk_aware": False if parsed.no_risk else None,
                "robot_risk": parsed.robot_risk, "steps": parsed.steps,
-               "obstacle_blind": True if parsed.obstacle_blind else None}
+               "obstacle_blind": True if parsed.obstacle_blind else None,
+               "platform": parsed.platform}
     return Arm.of(label, controller=parsed.controller,
                   **{name: value for name, value in options.items() if value is not None})
 

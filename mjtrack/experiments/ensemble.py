@@ -24,7 +24,8 @@ from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
 from mjtrack.sim.metrics import SERIES, run_figures, run_series
 
-ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps", "robot_risk", "obstacle_blind")
+ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps", "robot_risk", "obstacle_blind",
+               "platform")
 DASK_CONNECT_TIMEOUT = "10s"
 
 
@@ -33,7 +34,7 @@ class Arm:
     """One treatment: a name, the controller (a registered name or ``package.module:Class``)
     and scenario options (:meth:`Scenario.with_options`: ``risk_aware``, ``delta``,
     ``failure_scale``, ``steps``, ``robot_risk`` ρ3 of MODEL.md §12, ``obstacle_blind`` of
-    MODEL.md §13)."""
+    MODEL.md §13, ``platform`` ``"point"`` of MODEL.md §14)."""
 
     name: str
     controller: str = "scp"

@@ -100,25 +100,25 @@ HALF_EXTENTS = {
 bounding sphere."""
 
 
-def geom_reach(geom) -> np.ndarray:
-    """How far (metres) the geom reaches from its centre along the plane's x and y: its box
-    rotated into the world, or its bounding sphere."""
+def geom_extent(geom) -> np.ndarray:
+    """How far (metres) the geom reaches from its centre along the world's x, y and z: its
+    box rotated into the world, or its bounding sphere."""
     extents = HALF_EXTENTS.get(geom.type)
     if extents is None:
         radius = geom.modelrbound if geom.modelrbound > 0 else float(np.linalg.norm(geom.size))
-        return np.array([radius, radius])
+        return np.array([radius, radius, radius])
     rotation = np.asarray(geom.mat, dtype=float).reshape(3, 3)
-    return np.abs(rotation[:2]) @ np.asarray(extents(np.asarray(geom.size)), dtype=float)
+    return np.abs(rotation) @ np.asarray(extents(np.asarray(geom.size)), dtype=float)
 
 
 def tiles(scene: mujoco.MjvScene, view: Framing) -> list[tuple[int, int, int, int]]:
-    """The pixel boxes (left, top, right, bottom) to render: each geom's footprint in the
-    view (:func:`geom_reach`), padded, clipped to the image, and boxes that overlap merged
-    into one."""
+    """The pixel boxes (left, top, right, bottom) to render: each geom's box in the view
+    (:func:`geom_extent`; seen from above, its footprint), padded, clipped to the image,
+    and boxes that overlap merged into one."""
     boxes = []
     for k in range(scene.ngeom):
         geom = scene.geoms[k]
-        left, top, right, bottom = view.pixel_box(geom.pos, geom_reach(geom))
+        left, top, right, bottom = view.box_pixels(geom.pos, geom_extent(geom))
         box = (max(int(np.floor(left)) - TILE_PAD, 0), max(int(np.floor(top)) - TILE_PAD, 0),
                min(int(np.ceil(right)) + TILE_PAD, view.width),
                min(int(np.ceil(bottom)) + TILE_PAD, view.height))

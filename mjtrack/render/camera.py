@@ -1,15 +1,16 @@
-"""The top-down view of a video: an orthographic free camera framed on the region an episode
-covers, the projection from the plane to pixels that it renders with, and the parts of its
-frustum that hold single tiles of the image.
+"""The views of a video: the top-down orthographic view (:class:`Framing`, the default) and
+a tilted perspective view of the same episode (:class:`Perspective`, ``--camera
+perspective``, MODEL.md §14), each framed on the region an episode covers, with the
+projection from the world to pixels that it renders with and the parts of its frustum that
+hold single tiles of the image.
 
 A view is what the video's layers and MuJoCo's tiles are drawn through: ``width``,
-``height``, ``pixels`` (plane to image), ``plane`` (image to plane), ``pixel_box`` (the pixels
-a body covers), ``camera`` and ``project`` (MuJoCo's GL cameras, for the whole image or one
-tile). A tilted perspective view (``--camera perspective``, MODEL.md §14) is another class
-with these members: ``pixels`` of a floor point becomes a homography, ``project`` an off-axis
-perspective frustum (the tile arithmetic of :meth:`Framing.project` is the same on the near
-plane), and the layers need no change; only the scale bar reads :attr:`pixels_per_metre`, which
-a perspective view has only at its focus."""
+``height``, ``pixels`` (world to image: floor points, or 3-D points whose height a top-down
+view ignores), ``plane`` (image to floor), ``pixel_box`` (the pixels a floor region covers),
+``box_pixels`` (the pixels a 3-D box covers: a geom's tile), ``floor_ellipse`` (an ellipse
+on the floor as the image shows it), ``camera`` and ``project`` (MuJoCo's GL cameras, for
+the whole image or one tile), and ``pixels_per_metre`` (everywhere for the top-down view,
+at its focus for the perspective one: the scale bar reads it)."""
 
 from dataclasses import dataclass
 
@@ -96,6 +97,17 @@ class Framing:
         rx, ry = np.broadcast_to(np.asarray(reach, dtype=float), (2,)) * self.pixels_per_metre
         return column - rx, row - ry, column + rx, row + ry
 
+    def box_pixels(self, centre: np.ndarray, extent: np.ndarray) -> tuple[float, ...]:
+        """The pixel box of a 3-D box of half extents ``extent`` about ``centre``: seen from
+        above, its footprint."""
+        return self.pixel_box(centre, np.asarray(extent)[:2])
+
+    def floor_ellipse(self, centre, axes, vectors):
+        """The image of the floor ellipse about ``centre`` with semi-axes ``axes`` (metres)
+        along the columns of ``vectors``: its centre, semi-axes and directions in pixels."""
+        return (self.pixels(centre), np.asarray(axes) * self.pixels_per_metre,
+                np.diag([1.0, -1.0]) @ vectors)
+
 
 def frame_region(points: np.ndarray, margin: float, width: int, height: int,
                  inside=None) -> Framing:
@@ -124,3 +136,162 @@ def region_bounds(points: np.ndarray, margin: float) -> tuple[np.ndarray, np.nda
     if not len(points):
         points = np.zeros((1, 2))
     return points.min(axis=0) - margin, points.max(axis=0) + margin
+
+
+PERSPECTIVE_ELEVATION = np.radians(50.0)
+"""How far below the horizontal a perspective view looks (rad)."""
+PERSPECTIVE_AZIMUTH = np.radians(90.0)
+"""The direction it looks in the plane (rad from +x): from the south, north up the image."""
+PERSPECTIVE_FOVY = np.radians(40.0)
+"""Its vertical field of view (rad)."""
+NEAR = 0.05
+"""The near plane's distance, as a fraction of the camera's distance to its focus."""
+
+
+@dataclass(frozen=True)
+class Perspective:
+    """A tilted perspective view of ``width``×``height`` pixels: a camera ``distance`` metres
+    from the floor point ``focus``, looking at it ``elevation`` below the horizontal from the
+    direction ``azimuth`` (both rad), with a vertical field of view ``fovy``; its optical
+    axis meets the image at ``principal`` (the centre of the rectangle the scene fills)."""
+
+    focus: tuple[float, float]
+    distance: float
+    width: int
+    height: int
+    principal: tuple[float, float]
+    elevation: float = PERSPECTIVE_ELEVATION
+    azimuth: float = PERSPECTIVE_AZIMUTH
+    fovy: float = PERSPECTIVE_FOVY
+
+    @property
+    def focal(self) -> float:
+        """The focal length in pixels."""
+        return 0.5 * self.height / np.tan(0.5 * self.fovy)
+
+    @property
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's right, up and forward unit vectors in the world."""
+        c, s = np.cos(self.elevation), np.sin(self.elevation)
+        forward = np.array([c * np.cos(self.azimuth), c * np.sin(self.azimuth), -s])
+        up = np.array([s * np.cos(self.azimuth), s * np.sin(self.azimuth), c])
+        return np.cross(forward, up), up, forward
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([*self.focus, 0.0]) - self.distance * self.basis[2]
+
+    @property
+    def pixels_per_metre(self) -> float:
+        """At the focus, across the line of sight."""
+        return self.focal / self.distance
+
+    def pixels(self, points: np.ndarray) -> np.ndarray:
+        """(column, row) of each point (…×2 on the floor, or …×3) in the image."""
+        points = np.asarray(points, dtype=float)
+        if points.shape[-1] == 2:
+            points = np.concatenate([points, np.zeros((*points.shape[:-1], 1))], axis=-1)
+        right, up, forward = self.basis
+        offset = points - self.position
+        depth = np.maximum(offset @ forward, 1e-9)
+        column = self.principal[0] + self.focal * (offset @ right) / depth
+        row = self.principal[1] - self.focal * (offset @ up) / depth
+        return np.stack([column, row], axis=-1)
+
+    def plane(self, pixels: np.ndarray) -> np.ndarray:
+        """The floor point seen at each image position (…×2): where its ray meets z = 0 (far
+        away towards the horizon)."""
+        pixels = np.asarray(pixels, dtype=float)
+        right, up, forward = self.basis
+        ray = (forward + ((pixels[..., :1] - self.principal[0]) * right
+                          - (pixels[..., 1:] - self.principal[1]) * up) / self.focal)
+        down = np.minimum(ray[..., 2], -1e-9)
+        reach = -self.position[2] / down
+        return self.position[:2] + reach[..., None] * ray[..., :2]
+
+    def pixel_box(self, centre: np.ndarray, reach) -> tuple[float, float, float, float]:
+        """The pixel box of the floor rectangle ``reach`` metres about ``centre``."""
+        return self.box_pixels(np.append(np.asarray(centre, dtype=float)[:2], 0.0),
+                               np.append(np.broadcast_to(np.asarray(reach, float), (2,)), 0.0))
+
+    def box_pixels(self, centre: np.ndarray, extent: np.ndarray) -> tuple[float, ...]:
+        """The pixel box of the 3-D box of half extents ``extent`` about ``centre``."""
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        corners = self.pixels(np.asarray(centre, dtype=float)[:3] + signs * extent)
+        low, high = corners.min(axis=0), corners.max(axis=0)
+        return low[0], low[1], high[0], high[1]
+
+    def floor_ellipse(self, centre, axes, vectors):
+        """The floor ellipse through the projection's local linear map at ``centre`` (exact
+        to first order: an estimate's one-sigma ellipse is small beside the distance)."""
+        centre = np.asarray(centre, dtype=float)
+        step = 1e-3 * self.distance
+        here = self.pixels(centre)
+        jacobian = np.stack([(self.pixels(centre + [step, 0.0]) - here) / step,
+                             (self.pixels(centre + [0.0, step]) - here) / step], axis=1)
+        mapped = jacobian @ (np.asarray(vectors) * np.asarray(axes))
+        directions, semi, _ = np.linalg.svd(mapped)
+        if np.linalg.det(directions) < 0:
+            directions[:, 1] = -directions[:, 1]
+        return here, semi, directions
+
+    def camera(self) -> mujoco.MjvCamera:
+        """A free camera at the view's pose, for ``mujoco.mjv_updateScene``; :meth:`project`
+        then fixes its frustum."""
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        camera.lookat[:] = (*self.focus, 0.0)
+        camera.distance = self.distance
+        camera.azimuth = np.degrees(self.azimuth)
+        camera.elevation = -np.degrees(self.elevation)
+        return camera
+
+    def project(self, scene: mujoco.MjvScene, box=None) -> None:
+        """Set the scene's GL cameras to exactly this view, in perspective: the whole image,
+        or only the pixels of ``box`` (left, top, right, bottom), as an off-axis frustum
+        whose edges on the near plane are those pixels' (as :meth:`Framing.project`, every
+        release alike)."""
+        left, top, right, bottom = (0, 0, self.width, self.height) if box is None else box
+        near = NEAR * self.distance
+        scale = near / self.focal
+        right_vector, up, forward = self.basis
+        x0, x1 = (left - self.principal[0]) * scale, (right - self.principal[0]) * scale
+        for view in scene.camera:
+            view.pos[:] = self.position
+            view.forward[:] = forward
+            view.up[:] = up
+            view.orthographic = 0
+            view.frustum_center = 0.5 * (x0 + x1)
+            view.frustum_width = 0.5 * (x1 - x0)
+            view.frustum_bottom = (self.principal[1] - bottom) * scale
+            view.frustum_top = (self.principal[1] - top) * scale
+            view.frustum_near = near
+            view.frustum_far = 4.0 * self.distance
+
+
+def perspective_region(points: np.ndarray, margin: float, width: int, height: int,
+                       inside=None, top: float = 0.0) -> Perspective:
+    """The perspective view of ``width``×``height`` pixels that shows every floor point
+    (…×2) with ``margin`` metres around it, and everything up to ``top`` metres above them,
+    as large as it fits in the pixel rectangle ``inside`` with a thin border: its focus and
+    distance found by a few fixed-point steps (the projection is near enough linear in
+    both)."""
+    low, high = region_bounds(points, margin)
+    left, top_px, right, bottom = (0, 0, width, height) if inside is None else inside
+    principal = ((left + right) / 2, (top_px + bottom) / 2)
+    room = np.array([max(right - left, 1), max(bottom - top_px, 1)]) * (1 - 2 * BORDER) / 2
+    corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
+                        for z in (0.0, top)])
+    view = Perspective(tuple((low + high) / 2), 1.0, width, height, principal)
+    size = float(np.max(high - low))
+    view = Perspective(view.focus, size / (2 * np.tan(PERSPECTIVE_FOVY / 2)), width, height,
+                       principal)
+    for _ in range(12):
+        seen = view.pixels(corners)
+        lo, hi = seen.min(axis=0), seen.max(axis=0)
+        middle = view.plane((lo + hi) / 2)
+        focus = np.asarray(view.focus) + middle - view.plane(np.asarray(principal))
+        spread = float(np.max((hi - lo) / 2 / room))
+        view = Perspective(tuple(focus), max(view.distance * spread, 1e-3), width, height,
+                           principal)
+    return view

@@ -8,16 +8,12 @@ both through the view's projection (never by scaling on their own, so that anoth
 serves); ``caption(frame)`` gives lines for the info panel, ``legend`` its legend entries.
 :func:`default_layers` lists them in drawing order; a new layer is added there.
 
-Where later layers go (MODEL.md §13, §14):
-- obstacle footprints shaded by height: a layer's ``under``, first in the list (MuJoCo renders
-  the prisms themselves in its tiles; the footprint's shade keys their height);
-- a thin sight line from each robot to each target it sees this frame: a layer's ``under``
-  after :class:`Trails`, reading the log's per-step sight table;
-- the count of unseen targets: that layer's ``caption``;
-- platform glyphs (a wheeled base with its heading; a quadrotor's four rotors, and its drop
-  shadow for altitude): a :class:`PlatformGlyph` in :data:`PLATFORM_GLYPHS`, which
-  :class:`Labels` draws for each robot of that platform (the shadow in ``under``, the rotors
-  in ``over``).
+Obstacles and platforms (MODEL.md §13, §14): MuJoCo renders the obstacles in its tiles, each
+shaded by its height (:func:`obstacle_shades`, set on the replay's model; the legend's entry
+is :class:`ObstacleHeights`'); :class:`SightLines` draws a thin line from each robot to each
+target it sees and counts the targets no robot sees; and :class:`Labels` draws each robot's
+:class:`PlatformGlyph` of :data:`PLATFORM_GLYPHS`: a wheeled base's heading, a quadrotor's
+four rotors, a flying robot's drop shadow (its altitude).
 """
 
 from collections.abc import Callable
@@ -33,6 +29,7 @@ from mjtrack.model.risk import risk_field, risk_peak
 from mjtrack.render.camera import Framing
 from mjtrack.render.canvas import Canvas, line, sprite, text_width
 from mjtrack.sim.log import EpisodeLog
+from mjtrack.sim.world import OBSTACLE_RGBA
 
 BILINEAR = Image.Resampling.BILINEAR
 
@@ -72,7 +69,8 @@ MARK_ARM = 0.28
 class Frame:
     """What one video frame shows: frame ``index``, the control ``step`` whose state it
     shows and the step whose filter estimate it shows (``shown``: the last one at the end),
-    its simulated ``time`` (s), and the bodies' positions then (N×2, M×2)."""
+    its simulated ``time`` (s), and the bodies' positions then (N×2, M×2); each robot's
+    heading (rad; 0 for a point) and the height of its body above the floor (m) then (N)."""
 
     index: int
     step: int
@@ -80,6 +78,13 @@ class Frame:
     time: float
     robots: np.ndarray
     targets: np.ndarray
+    headings: np.ndarray | None = None
+    heights: np.ndarray | None = None
+
+    def robots_3d(self) -> np.ndarray:
+        """The robots' bodies in 3-D (N×3): where a perspective view shows them."""
+        heights = np.zeros(len(self.robots)) if self.heights is None else self.heights
+        return np.column_stack([self.robots, heights])
 
 
 def unit(view: Framing) -> float:
@@ -222,14 +227,11 @@ class Estimates(Layer):
 
     def under(self, canvas, view, frame):
         u = unit(view)
-        flip = np.diag([1.0, -1.0])  # the plane's y runs up, the image's rows down
         for mean, cov in zip(self.log.estimate[frame.shown], self.log.covariance[frame.shown],
                              strict=True):
-            axes, vectors = spread(cov)
-            centre = view.pixels(mean)
-            scaled = axes * view.pixels_per_metre
-            canvas.ellipse(centre, scaled, flip @ vectors, HALO, 4 * u, 0.9)
-            canvas.ellipse(centre, scaled, flip @ vectors, ESTIMATE, 1.8 * u)
+            centre, scaled, directions = view.floor_ellipse(mean, *spread(cov))
+            canvas.ellipse(centre, scaled, directions, HALO, 4 * u, 0.9)
+            canvas.ellipse(centre, scaled, directions, ESTIMATE, 1.8 * u)
 
     def over(self, canvas, view, frame):
         u = unit(view)
@@ -285,7 +287,7 @@ class Failures(Layer):
             age = frame.time - when
             if age < FLASH_SECONDS:
                 radius = max(FLASH_RADIUS * view.pixels_per_metre, 10 * u)
-                canvas.ellipse(view.pixels(frame.robots[robot]), (radius, radius), np.eye(2),
+                canvas.ellipse(view.pixels(frame.robots_3d()[robot]), (radius, radius), np.eye(2),
                                FAILURE, 4 * u, 1 - age / FLASH_SECONDS)
 
     def icon(self, canvas, box):
@@ -309,20 +311,108 @@ def cross_sprite(arm: float, width: float):
 
 class PlatformGlyph:
     """What is drawn for a robot of one platform besides MuJoCo's body (MODEL.md §14):
-    ``under`` on the floor (a quadrotor's drop shadow, offset and blurred by its altitude),
-    ``over`` on top (a wheeled base's heading, a quadrotor's four rotors), for robot
-    ``robot`` of ``frame``. The paper's point robot needs nothing besides its disc."""
+    ``under`` on the floor, ``over`` on top, for robot ``robot`` of ``frame``. The paper's
+    point needs nothing besides its disc, unless it flies: then its drop shadow."""
 
     def under(self, canvas: Canvas, view: Framing, frame: Frame, robot: int) -> None:
-        pass
+        drop_shadow(canvas, view, frame, robot)
 
     def over(self, canvas: Canvas, view: Framing, frame: Frame, robot: int) -> None:
         pass
 
 
-PLATFORM_GLYPHS: dict[str, PlatformGlyph] = {"point": PlatformGlyph()}
+HEADING = (255, 176, 32)
+SHADOW = (40, 40, 48)
+SHADOW_SLOPE = 0.45
+"""The drop shadow falls this many metres aside per metre of height (a sun 66° high, in
+the south-east of a top-down view: down and to the right)."""
+SHADOW_DIRECTION = np.array([1.0, -1.0]) / np.sqrt(2.0)
+FLYING = 0.5
+"""Metres above the floor beyond which a body casts a drop shadow."""
+
+
+def drop_shadow(canvas: Canvas, view, frame: Frame, robot: int) -> None:
+    """A flying robot's altitude as a drop shadow: a soft dark disc on the floor, offset from
+    the point under the robot in proportion to its height, fainter the higher it flies,
+    tied to that point by a thin line."""
+    if frame.heights is None or frame.heights[robot] < FLYING:
+        return
+    height = float(frame.heights[robot])
+    under = frame.robots[robot]
+    shadow = under + SHADOW_SLOPE * height * SHADOW_DIRECTION
+    u = unit(view)
+    radius = max(0.35 * view.pixels_per_metre, 6 * u)
+    opacity = shadow_opacity(height)
+    centre = view.pixels(shadow)
+    canvas.polyline(view.pixels(np.array([under, shadow])), SHADOW, 1.2 * u, 0.3)
+    canvas.disc(centre, 1.35 * radius, SHADOW, 0.35 * opacity)
+    canvas.disc(centre, radius, SHADOW, opacity)
+
+
+def shadow_opacity(height: float) -> float:
+    """A drop shadow fades as its body climbs: 0.35 at 1 m, 0.15 from 5 m up."""
+    return float(np.clip(0.4 - 0.05 * height, 0.15, 0.35))
+
+
+class WheeledGlyph(PlatformGlyph):
+    """A differential-drive robot: an arrowhead along its heading, out of its nose, so the
+    heading reads at any zoom (MuJoCo draws the chassis and the wheels)."""
+
+    def over(self, canvas, view, frame, robot):
+        heading = 0.0 if frame.headings is None else float(frame.headings[robot])
+        u = unit(view)
+        size = max(0.28 * view.pixels_per_metre, 7 * u)
+        ahead = np.array([np.cos(heading), np.sin(heading)])
+        side = np.array([-ahead[1], ahead[0]])
+        metre = 1.0 / view.pixels_per_metre
+        centre = frame.robots[robot]
+        tip = centre + 1.7 * size * metre * ahead
+        back = centre + 0.75 * size * metre * ahead
+        wedge = view.pixels(np.array([tip, back + 0.55 * size * metre * side,
+                                      back - 0.55 * size * metre * side]))
+        canvas.polyline(np.vstack([wedge, wedge[:1]]), HALO, 2.4 * u, 0.95)
+        canvas.polygon(wedge, HEADING)
+
+
+class RotorGlyph(PlatformGlyph):
+    """A quadrotor: its drop shadow on the floor and its four rotors as rings, at least a few
+    pixels wide, where its body flies."""
+
+    ROTORS = np.array([[-0.14, -0.18], [-0.14, 0.18], [0.14, 0.18], [0.14, -0.18]])
+    RADIUS = 0.13
+
+    def over(self, canvas, view, frame, robot):
+        heading = 0.0 if frame.headings is None else float(frame.headings[robot])
+        cos, sin = np.cos(heading), np.sin(heading)
+        u = unit(view)
+        scale = max(1.0, 4.5 * u / (self.RADIUS * view.pixels_per_metre))
+        turned = self.ROTORS @ np.array([[cos, sin], [-sin, cos]]) * scale
+        body = frame.robots_3d()[robot]
+        radius = self.RADIUS * scale * view.pixels_per_metre
+        for offset in turned:
+            at = view.pixels(body + np.append(offset, 0.0))
+            canvas.ellipse(at, (radius, radius), np.eye(2), HALO, 3.2 * u, 0.9)
+            canvas.ellipse(at, (radius, radius), np.eye(2), ROBOT, 1.6 * u)
+
+
+PLATFORM_GLYPHS: dict[str, PlatformGlyph] = {"point": PlatformGlyph(),
+                                             "unicycle": WheeledGlyph(),
+                                             "quadrotor": RotorGlyph()}
 """The glyph of each platform by its name in the scenario (``point``, ``unicycle``,
 ``quadrotor``)."""
+
+
+def platform_kinds(log: EpisodeLog) -> list[str]:
+    """Each robot's platform, as the log's configuration records it (``point`` where it
+    records none)."""
+    robots = log.header.config.get("robots", []) if isinstance(log.header.config, dict) else []
+    kinds = []
+    for index in range(log.team.n_robots):
+        entry = robots[index] if index < len(robots) and isinstance(robots[index], dict) else {}
+        platform = entry.get("platform") or {}
+        kind = platform.get("kind") if isinstance(platform, dict) else platform
+        kinds.append(kind if kind in PLATFORM_GLYPHS else "point")
+    return kinds
 
 
 class Labels(Layer):
@@ -330,11 +420,16 @@ class Labels(Layer):
     each robot's platform glyph; the legend's entries for the bodies themselves."""
 
     def __init__(self, log: EpisodeLog, robot_colour=ROBOT, target_colour=TARGET):
-        self.glyphs = [PLATFORM_GLYPHS["point"]] * log.team.n_robots
+        kinds = platform_kinds(log)
+        self.glyphs = [PLATFORM_GLYPHS[kind] for kind in kinds]
         self.legend = (
             LegendEntry("robot r1…", lambda c, b: c.disc(centre_of(b), (b[3] - b[1]) / 2.4,
                                                          robot_colour), 0),
             LegendEntry("target t1…", lambda c, b: square(c, b, target_colour), 1))
+        if "unicycle" in kinds:
+            self.legend += (LegendEntry("wheeled robot, heading", wedge_icon, 2),)
+        if "quadrotor" in kinds:
+            self.legend += (LegendEntry("quadrotor, drop shadow", rotor_icon, 3),)
 
     def under(self, canvas, view, frame):
         for i, glyph in enumerate(self.glyphs):
@@ -345,10 +440,27 @@ class Labels(Layer):
             glyph.over(canvas, view, frame, i)
         size = text_size(view.height)
         gap = 0.34 * view.pixels_per_metre + 2
-        for names, points in (("r", frame.robots), ("t", frame.targets)):
+        for names, points in (("r", frame.robots_3d()), ("t", frame.targets)):
             for i, at in enumerate(view.pixels(points)):
                 canvas.text((at[0] + gap, at[1] - gap), f"{names}{i + 1}", size, INK,
                             anchor="lb", halo=HALO)
+
+
+def wedge_icon(canvas: Canvas, box) -> None:
+    x, y = centre_of(box)
+    half = (box[3] - box[1]) / 2
+    canvas.disc((x - 0.3 * half, y), 0.75 * half, ROBOT)
+    canvas.polygon(np.array([(x + 1.5 * half, y), (x + 0.4 * half, y - 0.6 * half),
+                             (x + 0.4 * half, y + 0.6 * half)]), HEADING)
+
+
+def rotor_icon(canvas: Canvas, box) -> None:
+    x, y = centre_of(box)
+    half = (box[3] - box[1]) / 2
+    canvas.disc((x + 0.9 * half, y + 0.45 * half), 0.55 * half, SHADOW, 0.45)
+    for dx, dy in ((-1, -1), (-1, 1), (1, 1), (1, -1)):
+        canvas.ellipse((x - 0.4 * half + 0.45 * half * dx, y - 0.25 * half + 0.45 * half * dy),
+                       (0.33 * half, 0.33 * half), np.eye(2), ROBOT, max(1.0, half / 6))
 
 
 def centre_of(box) -> tuple[float, float]:
@@ -362,10 +474,110 @@ def square(canvas: Canvas, box, colour) -> None:
                              (x - half, y + half)]), colour)
 
 
+SIGHT = (18, 130, 110)
+SIGHT_OPACITY = 0.55
+
+
+class SightLines(Layer):
+    """Among obstacles (MODEL.md §13): a thin line from each robot with a working sensor to
+    each TRUE target it saw at the frame's measurement (the log's sight table), and in the
+    panel the targets that no robot saw. Without obstacles every robot sees every target,
+    and the layer draws nothing."""
+
+    def __init__(self, log: EpisodeLog):
+        self.log = log
+        self.on = log.header.obstacles is not None
+        working = log.gamma[:-1].any(axis=2)
+        self.seen = log.visible & working[:, :, None] if log.steps else log.visible
+        self.legend = (LegendEntry("sight line", self.icon, 35),) if self.on else ()
+
+    def under(self, canvas, view, frame):
+        if not self.on:
+            return
+        width = 1.3 * unit(view)
+        robots = frame.robots_3d()
+        for i, j in zip(*np.nonzero(self.seen[frame.shown]), strict=True):
+            ends = np.array([robots[i], np.append(frame.targets[j], 0.0)])
+            canvas.polyline(view.pixels(ends), SIGHT, width, SIGHT_OPACITY)
+
+    def caption(self, frame):
+        if not self.on:
+            return []
+        unseen = np.flatnonzero(~self.seen[frame.shown].any(axis=0))
+        names = ", ".join(f"t{j + 1}" for j in unseen[:LISTED_UNSEEN])
+        more = "…" if len(unseen) > LISTED_UNSEEN else ""
+        return [f"targets unseen {len(unseen)}/{self.seen.shape[2]}"
+                + (f" ({names}{more})" if len(unseen) else "")]
+
+    def icon(self, canvas, box):
+        x0, y0, x1, y1 = box
+        canvas.polyline(np.array([(x0 + 2, (y0 + y1) / 2), (x1 - 2, (y0 + y1) / 2)]), SIGHT,
+                        max(1.5, (y1 - y0) / 7), SIGHT_OPACITY + 0.2)
+
+
+LISTED_UNSEEN = 4
+OBSTACLE_SHADES = (1.55, 0.66)
+"""How much lighter than :data:`mjtrack.sim.world.OBSTACLE_RGBA` the lowest obstacle is drawn,
+and how much darker one taller than anything (no height): between them in proportion to
+the height, a taller obstacle darker. Obstacles of one height keep the model's colour."""
+
+
+def obstacle_shades(heights: np.ndarray) -> np.ndarray:
+    """Each obstacle's colour (K×3, 0–1) by its height H_o (+∞: taller than anything)."""
+    heights = np.asarray(heights, dtype=float)
+    light, dark = OBSTACLE_SHADES
+    factor = np.ones(len(heights))
+    finite = heights[np.isfinite(heights)]
+    if len(np.unique(heights)) > 1:
+        least, most = float(finite.min()), float(finite.max())
+        tallest = light + 0.8 * (dark - light) if np.isinf(heights).any() else dark
+        fraction = np.clip((heights - least) / max(most - least, 1e-9), 0.0, 1.0)
+        factor = np.where(np.isfinite(heights), light + fraction * (tallest - light), dark)
+    return np.clip(np.outer(factor, OBSTACLE_RGBA[:3]), 0.0, 1.0)
+
+
+class ObstacleHeights(Layer):
+    """The legend's entry for the obstacles (MuJoCo renders them, coloured by
+    :func:`obstacle_shades`): their colours from the lowest to the tallest, with their
+    heights."""
+
+    def __init__(self, log: EpisodeLog):
+        obstacles = log.header.obstacles
+        self.legend = ()
+        if obstacles is None:
+            return
+        heights = np.asarray(obstacles.height, dtype=float)
+        order = np.argsort(heights, kind="stable")
+        colours = obstacle_shades(heights)[order]
+        self.colours = [tuple(int(round(255 * c)) for c in colour)
+                        for colour in np.unique(colours, axis=0)[::-1]]
+        finite = heights[np.isfinite(heights)]
+        if finite.size and finite.min() < finite.max():
+            span = f"{finite.min():g}–{finite.max():g} m"
+        elif finite.size:
+            span = f"{finite.min():g} m"
+        else:
+            span = "taller than anything"
+        if finite.size and np.isinf(heights).any():
+            span += " and taller"
+        label = (f"obstacle, darker is taller ({span})" if len(self.colours) > 1
+                 else f"obstacle ({span})")
+        self.legend = (LegendEntry(label, self.icon, 25),)
+
+    def icon(self, canvas, box):
+        x0, y0, x1, y1 = box
+        step = (x1 - x0) / len(self.colours)
+        for k, colour in enumerate(self.colours):
+            canvas.polygon(np.array([(x0 + k * step, y0 + 2), (x0 + (k + 1) * step, y0 + 2),
+                                     (x0 + (k + 1) * step, y1 - 2), (x0 + k * step, y1 - 2)]),
+                           colour)
+
+
 def default_layers(log: EpisodeLog, trail: int) -> list[Layer]:
     """The layers of a video of ``log`` in drawing order (``under`` and ``over`` alike);
     ``trail`` control steps of trail."""
-    return [RiskField(log), Trails(log, trail), Failures(log), Estimates(log), Labels(log)]
+    return [ObstacleHeights(log), RiskField(log), Trails(log, trail), SightLines(log),
+            Failures(log), Estimates(log), Labels(log)]
 
 
 # --- the info panel and the legend ---------------------------------------------------------

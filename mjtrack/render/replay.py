@@ -67,6 +67,12 @@ class Replay:
                                      for column in log.motion.T])
         self.step = np.minimum(np.floor(self.times / period + 1e-9).astype(int), log.steps)
         self.robots, self.targets = self.world.qpos_positions(self.qpos)
+        self.headings, self.heights = self.world.robot_poses(self.qpos)
+        if log.header.obstacles is not None:
+            geoms = [self.world.model.geom(f"obstacle{o}").id
+                     for o in range(log.header.obstacles.count)]
+            self.world.model.geom_rgba[geoms, :3] = overlay.obstacle_shades(
+                log.header.obstacles.height)
         self.sigma = np.asarray(log.team.risk_sigma)
         self.trace = log.filter_trace()
         self.failure_times = (log.failures[:, 0] + 1) * period
@@ -79,7 +85,7 @@ class Replay:
     def frame(self, k: int) -> overlay.Frame:
         t = int(self.step[k])
         return overlay.Frame(k, t, min(t, self.log.steps - 1), float(self.times[k]),
-                             self.robots[k], self.targets[k])
+                             self.robots[k], self.targets[k], self.headings[k], self.heights[k])
 
     def region(self) -> np.ndarray:
         """Every point the video must show: the bodies' whole motion, the estimates, around
@@ -92,6 +98,15 @@ class Replay:
         return np.concatenate([robots.reshape(-1, 2), self.log.estimate.reshape(-1, 2),
                                *(f.reshape(-1, 2) for f in fields),
                                obstacle_corners(self.log.header.obstacles)])
+
+    def top(self) -> float:
+        """How high (m) what the video shows reaches: the tallest obstacle of finite
+        height, the highest robot's body."""
+        obstacles = self.log.header.obstacles
+        tallest = 0.0
+        if obstacles is not None and np.isfinite(obstacles.height).any():
+            tallest = float(obstacles.height[np.isfinite(obstacles.height)].max())
+        return max(tallest, float(self.heights.max(initial=0.0)) + 0.2)
 
     def margin(self) -> float:
         """Metres around the region: room for a body and its label."""

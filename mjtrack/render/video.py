@@ -15,7 +15,15 @@ from mjtrack import limits
 from mjtrack.errors import InputError
 from mjtrack.render import overlay
 from mjtrack.render.bodies import Bodies
-from mjtrack.render.camera import BORDER, Framing, frame_region, region_bounds
+from mjtrack.render.camera import (
+    BORDER,
+    PERSPECTIVE_ELEVATION,
+    Framing,
+    Perspective,
+    frame_region,
+    perspective_region,
+    region_bounds,
+)
 from mjtrack.render.canvas import Canvas
 from mjtrack.render.layout import arrange
 from mjtrack.render.replay import Replay
@@ -23,6 +31,10 @@ from mjtrack.sim.log import EpisodeLog
 
 MIN_SIDE = 16
 SEPARATOR = (60, 60, 60)  # the rule between side-by-side panes
+CAMERAS = ("top", "perspective")
+"""The views a video may take: top-down (orthographic) or a tilted perspective."""
+GRID = (226, 225, 220)
+"""The perspective view's floor grid (on the plain floor, for depth)."""
 ENCODER_OPTIONS = ("-preset", "veryfast")
 """x264's 'veryfast' preset: flat drawn frames compress as small as with 'medium' (quality
 7 is constant rate factor 15 either way) for ~40% less of the encoder's CPU time."""
@@ -81,8 +93,10 @@ def _umask() -> int:
 
 
 def check_options(fps: float, size: tuple[int, int], trail: int, speed: float,
-                  panes: int) -> None:
+                  panes: int, camera: str = "top") -> None:
     """The video options within :mod:`mjtrack.limits`, before anything is rendered."""
+    if camera not in CAMERAS:
+        raise InputError("camera", f"must be one of {', '.join(CAMERAS)}, got {camera!r}")
     if not (np.isfinite(fps) and fps > 0):
         raise InputError("fps", f"must be a positive number, got {fps!r}")
     limits.within(fps, limits.FPS, "fps")
@@ -109,14 +123,16 @@ class EpisodeVideo:
     clear of both (:mod:`mjtrack.render.layout`).
 
     ``fps`` frames per video second, ``speed`` simulated seconds per video second, ``size``
-    (width, height) of the whole video, ``trail`` control steps of fading trail. Panes that
-    end sooner hold their last frame."""
+    (width, height) of the whole video, ``trail`` control steps of fading trail, ``camera``
+    the view: ``top`` (top-down, orthographic) or ``perspective`` (tilted, looking north
+    from the south, MODEL.md §14). Panes that end sooner hold their last frame."""
 
     def __init__(self, logs: Sequence[EpisodeLog], fps: float = 30, size=(1280, 720),
-                 trail: int = 40, speed: float = 1.0, labels: Sequence[str] | None = None):
+                 trail: int = 40, speed: float = 1.0, labels: Sequence[str] | None = None,
+                 camera: str = "top"):
         if not logs:
             raise InputError("logs", "give at least one episode log")
-        check_options(fps, size, trail, speed, len(logs))
+        check_options(fps, size, trail, speed, len(logs), camera)
         labels = list(labels) if labels else [""] * len(logs)
         if len(labels) != len(logs):
             raise InputError("labels", f"give one label per log ({len(logs)}), got "
@@ -145,18 +161,28 @@ class EpisodeVideo:
         margin = max(r.margin() for r in self.replays)
         low, high = region_bounds(points, margin)
         pad = max(4, self.text_size // 2)
-        self.layout = arrange(pane_width, height, self.panel_box, shapes,
-                              tuple((high - low) * (1 + 2 * BORDER)), pad)
+        extent = (high - low) * (1 + 2 * BORDER)
+        top = max(r.top() for r in self.replays)
+        if camera == "perspective":
+            # the floor seen at a slant: foreshortened along the view, tall things rising
+            extent = (extent[0], extent[1] * np.sin(PERSPECTIVE_ELEVATION)
+                      + top * np.cos(PERSPECTIVE_ELEVATION))
+        self.layout = arrange(pane_width, height, self.panel_box, shapes, tuple(extent), pad)
         columns = overlay.Legend.SHAPES[self.layout.legend_shape]
-        self.framing: Framing = frame_region(points, margin, pane_width, height,
-                                             inside=self.layout.content)
+        self.framing: Framing | Perspective = (
+            perspective_region(points, margin, pane_width, height, inside=self.layout.content,
+                               top=top) if camera == "perspective"
+            else frame_region(points, margin, pane_width, height, inside=self.layout.content))
         self.legends = [legend.shaped(columns).image(self.framing.pixels_per_metre)
                         for legend in legends]
         self.floor = Canvas.plain(pane_width, height, overlay.FLOOR)
+        if camera == "perspective":
+            floor_grid(self.floor, self.framing, low, high)
 
     @property
     def n_frames(self) -> int:
         return max(r.n_frames for r in self.replays)
+
 
     @contextmanager
     def frames(self):
@@ -194,3 +220,16 @@ class EpisodeVideo:
                 if progress is not None:
                     progress(k + 1)
         return out
+
+
+def floor_grid(canvas: Canvas, view: Perspective, low, high) -> None:
+    """Lines on the floor of a perspective view every round number of metres (the scale
+    bar's), over the region shown and a little beyond, so that the floor reads as one."""
+    spacing = overlay.scale_length(view.pixels_per_metre, 6 * overlay.text_size(view.height))
+    start = np.floor((np.asarray(low) - 2 * spacing) / spacing) * spacing
+    stop = np.ceil((np.asarray(high) + 2 * spacing) / spacing) * spacing
+    width = max(1.0, overlay.unit(view))
+    for x in np.arange(start[0], stop[0] + spacing / 2, spacing):
+        canvas.polyline(view.pixels(np.array([[x, start[1]], [x, stop[1]]])), GRID, width)
+    for y in np.arange(start[1], stop[1] + spacing / 2, spacing):
+        canvas.polyline(view.pixels(np.array([[start[0], y], [stop[0], y]])), GRID, width)

@@ -486,6 +486,22 @@ class World:
         """The robots' and targets' planar positions in rows of ``qpos`` (…×nq)."""
         return qpos[..., self._robot_q], qpos[..., self._target_q]
 
+    def robot_poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot's heading (rad; 0 for a point, which has none) and the height of its
+        base above the floor (m), in rows of ``qpos`` (…×nq → …×N each)."""
+        qpos = np.asarray(qpos, dtype=float)
+        shape = (*qpos.shape[:-1], self.n_robots)
+        headings, heights = np.zeros(shape), np.zeros(shape)
+        for i in range(self.n_robots):
+            first = self._robot_q[i, 0]
+            if self.free[i]:
+                w, x, y, z = (qpos[..., first + k] for k in range(3, 7))
+                headings[..., i] = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+                heights[..., i] = qpos[..., first + 2]
+            else:
+                heights[..., i] = self.model.body_pos[self.model.body(f"robot{i}/base").id, 2]
+        return headings, heights
+
     def get_state(self) -> np.ndarray:
         state = np.empty(self.state_size)
         mujoco.mj_getState(self.model, self.data, state, self.state_spec)
