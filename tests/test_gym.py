@@ -124,3 +124,27 @@ def test_a_failure_penalty_that_is_not_a_number_ge_0_is_refused(penalty):
 
     with pytest.raises(InputError, match="failure_penalty"):
         gymnasium.make("mjtrack/Tracking-v0", scenario=short(), failure_penalty=penalty)
+
+
+@pytest.mark.parametrize("platform", [None, "point"])
+def test_every_platform_runs_in_the_env_the_action_still_the_next_positions(platform):
+    """mixed-team (three unicycles and a quadrotor; or every robot a point, --platform
+    point): Gymnasium's check passes, an action is scaled by each robot's own reach, and the
+    next observation is where the robots arrived (a platform misses its plan, a point
+    lands on it), the same as the closed loop's state."""
+    sc = scenarios.load("mixed-team").with_options(steps=6, platform=platform)
+    env = mjtrack.gym.TrackingEnv(sc)
+    check_env(env, skip_render_check=True)
+    observation, _ = env.reset(seed=3)
+    reach = env.problem.move_limit
+    assert reach.tolist() == pytest.approx([0.12, 0.12, 0.12, 0.33])
+    action = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.6, 0.8]])
+    plan = observation["robots"] + reach[:, None] * action
+    observation, reward, *_ = env.step(action)
+    assert np.isfinite(reward)
+    assert np.array_equal(observation["robots"], env.loop.world.robot_positions())
+    missed = np.linalg.norm(observation["robots"] - plan, axis=1)
+    if platform == "point":
+        assert missed.max() < 5e-3
+    else:
+        assert missed.max() > 0.02

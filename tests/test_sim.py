@@ -151,7 +151,7 @@ def test_log_round_trip_and_dumped_step_solves_the_same(tmp_path):
 def test_motion_runs_through_every_logged_state():
     log = run_episode(short(), controllers.create("scp", 2, 2))
     world = World(2, 2, log.timestep)
-    per_step = -(-round(log.control_period / log.timestep) // World.COMMAND_EVERY)
+    per_step = -(-round(log.control_period / log.timestep) // world.command_every)
     assert log.motion.shape == (1 + log.steps * per_step, world.model.nq)
     assert np.all(np.diff(log.motion_time) > 0)
     for t in range(log.steps + 1):

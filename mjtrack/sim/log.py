@@ -119,7 +119,8 @@ class EpisodeLog:
     is ``planned[t]``, its arrival ``robots[t + 1]``), ``targets``, ``gamma``, ``delta`` and
     MuJoCo's ``states`` (a platform's heading and attitude are in them, MODEL.md §14).
     ``failures`` rows are (step, robot, sensor type, target); ``motion``/``motion_time`` the
-    qpos every ``COMMAND_EVERY`` physics steps, starting with the initial state."""
+    qpos every 20 ms of simulated time (the world's ``command_every`` physics steps),
+    starting with the initial state."""
 
     header: LogHeader
     robots: np.ndarray

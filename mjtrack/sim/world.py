@@ -24,7 +24,7 @@ import numpy as np
 
 from mjtrack.model.obstacles import Footprints
 from mjtrack.sim.platforms import Platform, Point, platform_drives
-from mjtrack.sim.platforms.point import COMMAND_EVERY, PointDrive
+from mjtrack.sim.platforms.point import PointDrive, command_every, floor_steps
 
 OBSTACLE_GROUP = 1
 """The geom group of the obstacles: drawn in renders, and the only group a sight ray tests."""
@@ -181,7 +181,7 @@ STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 class Motion(NamedTuple):
     """What one control period did (:meth:`World.drive`): the simulation time and the full
-    ``qpos`` after every ``COMMAND_EVERY`` physics steps (the motion within the period, which
+    ``qpos`` after every ``command_every`` physics steps (the motion within the period, which
     a video replays between the logged states), which bodies touched an obstacle (N+M:
     robots, then targets) and which robots touched another robot (N)."""
 
@@ -199,8 +199,6 @@ class World:
     two slide joints, a platform's free joint. Points and targets are commanded the
     velocity that closes their gap; the other platforms by their own drives
     (:mod:`mjtrack.sim.platforms`)."""
-
-    COMMAND_EVERY = COMMAND_EVERY
 
     def __init__(self, n_robots: int, n_targets: int, timestep: float,
                  obstacles: Footprints | None = None,
@@ -228,6 +226,10 @@ class World:
         self.model = model
         self.data = mujoco.MjData(self.model)
         self.n_robots, self.n_targets = n_robots, n_targets
+        self.command_every = command_every(model.opt.timestep)
+        self._floor_steps = floor_steps(model.opt.timestep)
+        """Physics steps between two velocity commands of a point or target, and between
+        two samples of the motion (:func:`mjtrack.sim.platforms.point.command_every`)."""
         self.free = np.array([self._has_joint(f"robot{i}/root") for i in range(n_robots)],
                              dtype=bool)
         self._robot_q = self._addresses("robot", n_robots, "qposadr")
@@ -349,18 +351,18 @@ class World:
         """Drive every body to its goal over one control period of ``substeps`` physics
         steps, and say what happened (:class:`Motion`).
 
-        A team of points (:meth:`_drive_points`) is commanded every ``COMMAND_EVERY``
-        physics steps; a team with platforms of their own (:meth:`_drive_platforms`) by
-        each platform's drive at its own rate. Either way the motion is sampled every
-        ``COMMAND_EVERY`` physics steps."""
+        A team of points (:meth:`_drive_points`) is commanded every ``command_every``
+        physics steps (20 ms); a team with platforms of their own (:meth:`_drive_platforms`)
+        by each platform's drive at its own rate. Either way the motion is sampled every
+        ``command_every`` physics steps."""
         if self.dynamic:
             return self._drive_platforms(robot_goals, target_goals, substeps)
         return self._drive_points(robot_goals, target_goals, substeps)
 
     def _drive_points(self, robot_goals, target_goals, substeps) -> Motion:
-        """The command is re-evaluated every ``COMMAND_EVERY`` physics steps as the velocity
+        """The command is re-evaluated every ``command_every`` physics steps as the velocity
         that closes the remaining gap in the remaining time, so bodies arrive rather than
-        overshoot; the time left has a floor of 3 steps so the command stays bounded.
+        overshoot; the time left has a floor (3 steps at 2 ms) so the command stays bounded.
         Re-evaluating in chunks rather than every physics step keeps the Python loop out of
         the physics time. Among obstacles the physics steps one at a time, so that every
         contact is seen. The pucks pass through each other: two robots touch where their
@@ -368,13 +370,13 @@ class World:
         model, data = self.model, self.data
         dt = model.opt.timestep
         goals = np.concatenate([robot_goals, target_goals])
-        chunks = range(0, substeps, self.COMMAND_EVERY)
+        chunks = range(0, substeps, self.command_every)
         times, qpos = np.empty(len(chunks)), np.empty((len(chunks), model.nq))
         touched = np.zeros(self.n_robots + self.n_targets, dtype=bool)
         for k, done in enumerate(chunks):
-            remaining = max(substeps - done, 3) * dt
+            remaining = max(substeps - done, self._floor_steps) * dt
             data.ctrl[self._body_u] = (goals - data.qpos[self._body_q]) / remaining
-            count = min(self.COMMAND_EVERY, substeps - done)
+            count = min(self.command_every, substeps - done)
             if self.has_obstacles:
                 for _ in range(count):
                     mujoco.mj_step(model, data)
@@ -395,7 +397,7 @@ class World:
         model, data = self.model, self.data
         dt = model.opt.timestep
         period = substeps * dt
-        chunks = range(0, substeps, self.COMMAND_EVERY)
+        chunks = range(0, substeps, self.command_every)
         times, qpos = np.empty(len(chunks)), np.empty((len(chunks), model.nq))
         touched = np.zeros(self.n_robots + self.n_targets, dtype=bool)
         robot_touched = np.zeros(self.n_robots, dtype=bool)
@@ -417,7 +419,7 @@ class World:
                 pairs = hit & (second >= 0)
                 robot_touched[first[pairs]] = True
                 robot_touched[second[pairs]] = True
-            if (step + 1) % self.COMMAND_EVERY == 0 or step + 1 == substeps:
+            if (step + 1) % self.command_every == 0 or step + 1 == substeps:
                 times[sample], qpos[sample] = data.time, data.qpos
                 sample += 1
         for drive, _ in schedule:

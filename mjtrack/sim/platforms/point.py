@@ -1,9 +1,10 @@
 """``point``: the paper's single integrator (MODEL.md §14), today's body and the default.
 
 A puck on two slide joints, each driven by a velocity actuator (``models/robot/robot.xml``),
-commanded every ``COMMAND_EVERY`` physics steps with the velocity that closes the remaining
-gap to the plan in the remaining time: it arrives on its plan (within 1e-7 m) and stops
-there. ``max_speed`` (none by default) bounds its reach v_max·T; ``altitude`` lifts it, a
+commanded every ``COMMAND_PERIOD`` (the nearest whole number of physics steps) with the
+velocity that closes the remaining gap to the plan in the remaining time: it arrives on its
+plan (within 1e-7 m at the bundled 2 ms physics step, within a millimetre at 10 ms) and
+stops there. ``max_speed`` (none by default) bounds its reach v_max·T; ``altitude`` lifts it, a
 single integrator flying level at that height (0: a ground robot), so that ``--platform
 point`` can stand in for a quadrotor with its reach and height kept."""
 
@@ -15,8 +16,31 @@ import numpy as np
 
 from mjtrack.sim.platforms.base import Drive, Platform, model_file
 
-COMMAND_EVERY = 10
-"""Physics steps between two velocity commands (20 ms at the bundled 2 ms timestep)."""
+COMMAND_PERIOD = 0.02
+"""Seconds between two velocity commands (10 physics steps at the bundled 2 ms)."""
+
+
+SERVO_LAG = 0.006
+"""Seconds: a command aims to close the gap in at least this long (the puck's velocity servo,
+400 N·s/m on about 1 kg, follows its command within a few milliseconds), so that it stays
+bounded as the period ends."""
+
+
+def command_every(timestep: float) -> int:
+    """Physics steps between two velocity commands of a point (and two samples of the
+    motion a video replays): ``COMMAND_PERIOD`` in whole physics steps (10 at the bundled
+    2 ms, 2 at 10 ms); at physics steps of twice ``SERVO_LAG`` and more, every step, so that
+    the last command of a period still lands the point on its plan."""
+    if timestep >= 2 * SERVO_LAG:
+        return 1
+    return max(1, round(COMMAND_PERIOD / timestep))
+
+
+def floor_steps(timestep: float) -> int:
+    """The least time left a command divides the gap by, in physics steps (``SERVO_LAG``)."""
+    return max(1, round(SERVO_LAG / timestep))
+
+
 BASE_HEIGHT = 0.06
 """The puck's centre above the floor; its sensor is 0.06 above that (``robot.xml``)."""
 
@@ -61,13 +85,14 @@ class Point(Platform):
 
 class PointDrive(Drive):
     """Velocity commands of pucks on slide joints (the robots of ``rows``, or targets): the
-    gap to the goal over the time left, with a floor of 3 physics steps so that the command
-    stays bounded; at the period's end they stop."""
+    gap to the goal over the time left, at least ``SERVO_LAG`` (:func:`floor_steps`) so that
+    the command stays bounded; at the period's end they stop."""
 
     def __init__(self, model: mujoco.MjModel, rows, kind: str = "robot"):
         self.rows = np.asarray(rows, dtype=int)
-        self.every = COMMAND_EVERY
         self.timestep = model.opt.timestep
+        self.every = command_every(self.timestep)
+        self.floor = floor_steps(self.timestep) * self.timestep
         self.q = np.array([[model.jnt_qposadr[model.joint(f"{kind}{i}/{axis}").id]
                             for axis in "xy"] for i in self.rows], dtype=int).reshape(-1, 2)
         self.dof = np.array([[model.jnt_dofadr[model.joint(f"{kind}{i}/{axis}").id]
@@ -79,7 +104,7 @@ class PointDrive(Drive):
         data.ctrl[self.u] = 0.0
 
     def command(self, data, goals, time_left) -> None:
-        data.ctrl[self.u] = (goals - data.qpos[self.q]) / max(time_left, 3 * self.timestep)
+        data.ctrl[self.u] = (goals - data.qpos[self.q]) / max(time_left, self.floor)
 
     def end_period(self, data) -> None:
         data.ctrl[self.u] = 0.0
