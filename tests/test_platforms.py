@@ -237,6 +237,21 @@ def test_the_paper_scenarios_are_teams_of_points_with_one_move_limit():
         assert all("platform" not in robot for robot in scenario.as_record()["robots"])
 
 
+def test_paper_exp2_unicycles_is_paper_exp2_with_unicycles_at_10_ms_physics():
+    """The bundled exp2-with-unicycles variant differs from the paper's exp2 in the robots'
+    platforms and the physics step only, and as points it plans with the unicycles' reach."""
+    paper, variant = (scenarios.load(name).as_record()
+                      for name in ("paper-exp2", "paper-exp2-unicycles"))
+    for record in (paper, variant):
+        for key in ("name", "description", "timestep"):
+            record.pop(key)
+    platforms = [robot.pop("platform") for robot in variant["robots"]]
+    assert variant == paper
+    assert all(p["kind"] == "unicycle" for p in platforms)
+    team = scenarios.load("paper-exp2-unicycles").with_options(platform="point").team_model()
+    assert team.params.d_m == pytest.approx((0.12,) * 4)
+
+
 def test_platform_point_keeps_each_robots_reach_and_height():
     scenario = mixed().with_options(platform="point")
     assert all(isinstance(p, Point) for p in scenario.platforms)

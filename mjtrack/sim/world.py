@@ -261,7 +261,10 @@ class World:
         self._sight_height = posed.site_xpos[self._sites, 2].copy()
         self._ray_group = np.zeros(6, dtype=np.uint8)
         self._ray_group[OBSTACLE_GROUP] = 1
-        self._hull = np.array([self._hull_radius(i) for i in range(n_robots)])
+        hull = np.array([self._hull_radius(i) for i in range(n_robots)])
+        # every pair of robots once, and the distance within which their hulls overlap
+        self._pairs = np.triu_indices(n_robots, 1)
+        self._touch_distance = (hull[self._pairs[0]] + hull[self._pairs[1]]) ** 2
         self._sensors = self._contact_sensors()
         self.dynamic = bool(self.free.any())
 
@@ -439,12 +442,9 @@ class World:
     def _overlapping(self, robots: np.ndarray) -> np.ndarray:
         """Which robots' hulls overlap another's at any of the sampled positions (K×N×2)."""
         touched = np.zeros(self.n_robots, dtype=bool)
-        if self.n_robots < 2:
-            return touched
-        i, k = np.triu_indices(self.n_robots, 1)
+        i, k = self._pairs
         gap = robots[:, i] - robots[:, k]
-        close = (np.einsum("spa,spa->sp", gap, gap)
-                 < (self._hull[i] + self._hull[k]) ** 2).any(axis=0)
+        close = (np.einsum("spa,spa->sp", gap, gap) < self._touch_distance).any(axis=0)
         touched[i[close]] = True
         touched[k[close]] = True
         return touched

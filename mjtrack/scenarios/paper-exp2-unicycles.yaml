@@ -1,0 +1,47 @@
+name: paper-exp2-unicycles
+description: >
+  The paper's second experiment (paper-exp2) with every robot a differential-drive ground
+  robot (MODEL.md section 14, Pioneer 3-DX defaults: 1.2 m/s, so a reach of 0.12 m per
+  0.1 s step where the paper's points have d_m = 0.33 m), each starting with its heading
+  towards the targets' side (+y). Everything else is paper-exp2's, but the physics step:
+  10 ms, as in mixed-team, where the wheels' friction contacts are stepped (the platforms'
+  controllers run at 50 Hz). Compare it with the same team as single integrators of the
+  same reach: mjtrack compare paper-exp2-unicycles --arm real='' --arm ideal='--platform
+  point'.
+sensors:
+  - {name: h1, h: [1, 0], w: 1.8, lam: 0.1}
+  - {name: h2, h: [0, 1], w: 1.8, lam: 0.1}
+  - {name: h3, h: [1, 1], w: 1.8, lam: 0.1}
+robots:
+  - {start: [-3.0, -4.0], sensors: [h1, h2, h3], platform: {kind: unicycle, heading: 1.571}}
+  - {start: [3.0, -4.0], sensors: [h1, h2, h3], platform: {kind: unicycle, heading: 1.571}}
+  - {start: [0.0, -5.5], sensors: [h3], platform: {kind: unicycle, heading: 1.571}}
+  - {start: [7.0, -3.0], sensors: [h1, h2], platform: {kind: unicycle, heading: 1.571}}
+targets:
+  - start: [0.0, 0.0]
+    path: {kind: line, velocity: [0.04, 0.0]}
+    process_noise: 0.001
+    filter_q: 2.0
+    risk: {c: 1.0, sigma: [[4.0, 0.0], [0.0, 4.0]]}
+  - start: [4.0, 0.5]
+    path: {kind: circle, center: [4.0, 2.0], period: 200}
+    process_noise: 0.001
+    filter_q: 2.0
+    risk: {c: 1.0, sigma: [[4.0, 0.0], [0.0, 4.0]]}
+program:
+  d_m: 0.33
+  d_n: 2.0
+  rho1: [0.45, 0.45]
+  rho2: 0.1
+  w1: 1.0
+  w2: 500.0
+  horizon: 1
+  delta_floor: 0.01
+  risk_aware: true
+arena: [[-10.0, -10.0], [14.0, 10.0]]
+failure_scale: 1.0
+steps: 150
+seed: 0
+control_period: 0.1
+timestep: 0.01
+initial_cov: 1.0
