@@ -228,6 +228,21 @@ def test_a_scenario_gives_each_robot_its_platform_reach_and_height():
     assert team.obstacle_counts[3].tolist() == [False, True, False, True]
 
 
+def test_a_quadrotor_sees_over_the_low_wall_where_a_ground_robot_at_its_spot_does_not():
+    """mixed-team's 1.5 m wall between a robot north of it and both targets south of it: from
+    the quadrotor's sensor (2.5 m above the markers) the segments clear the wall's top; from
+    a unicycle's at the same planar spot they hit it."""
+    sc = mixed()
+    world = World(4, 2, sc.timestep, sc.obstacles, sc.platforms)
+    world.reset(np.array([[-1.0, 6.5], [4.0, -7.0], [11.0, 1.0], [-1.0, 6.5]]),
+                np.array([[-1.0, 2.0], [4.0, 0.5]]))
+    sensors, markers = world.sight_points()
+    assert sensors[3, 2] - markers[0, 2] == pytest.approx(2.5)
+    visible = world.line_of_sight()
+    assert visible[3].tolist() == [True, True]
+    assert visible[0].tolist() == [False, False]
+
+
 def test_the_paper_scenarios_are_teams_of_points_with_one_move_limit():
     for name in ("paper-exp1", "paper-exp2", "cluttered-exp1"):
         scenario = scenarios.load(name)
