@@ -385,3 +385,18 @@ def test_a_platform_run_is_the_same_run_for_the_same_seed(mixed_log):
     for name in ("robots", "planned", "states", "motion", "estimate", "contacts",
                  "robot_contacts"):
         assert np.array_equal(getattr(again, name), getattr(mixed_log, name)), name
+
+
+@pytest.mark.parametrize(("timestep", "every"), [(0.002, 10), (0.005, 4), (0.01, 2), (0.02, 1)])
+def test_a_point_lands_on_its_plan_whatever_the_physics_step(timestep, every):
+    """Commanded every 20 ms (every physics step from 12 ms up), a point ends each control
+    period within 1e-5 m of its plan, at rest."""
+    world = World(3, 1, timestep)
+    assert world.command_every == every
+    world.reset(np.zeros((3, 2)), np.zeros((1, 2)))
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        goals = world.robot_positions() + rng.uniform(-0.33, 0.33, (3, 2))
+        world.drive(goals, world.target_positions(), round(0.1 / timestep))
+        assert np.abs(world.robot_positions() - goals).max() < 1e-5
+        assert not world.data.qvel.any()

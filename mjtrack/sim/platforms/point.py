@@ -3,8 +3,8 @@
 A puck on two slide joints, each driven by a velocity actuator (``models/robot/robot.xml``),
 commanded every ``COMMAND_PERIOD`` (the nearest whole number of physics steps) with the
 velocity that closes the remaining gap to the plan in the remaining time: it arrives on its
-plan (within 1e-7 m at the bundled 2 ms physics step, within a millimetre at 10 ms) and
-stops there. ``max_speed`` (none by default) bounds its reach v_max·T; ``altitude`` lifts it, a
+plan (within 1e-6 m at the bundled scenarios' physics steps, 2 ms and 10 ms) and stops
+there. ``max_speed`` (none by default) bounds its reach v_max·T; ``altitude`` lifts it, a
 single integrator flying level at that height (0: a ground robot), so that ``--platform
 point`` can stand in for a quadrotor with its reach and height kept."""
 
