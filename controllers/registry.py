@@ -79,4 +79,5 @@ def build(cls: type[Controller], n_robots: int, n_targets: int, label: str = "",
 
 
 def create(name: str, n_robots: int, n_targets: int, **options) -> Controller:
+    """The controller ``name`` (:func:`get`) built for N robots and M targets (:func:`build`)."""
     return build(get(name), n_robots, n_targets, name, **options)

@@ -26,5 +26,7 @@ class RandomStreams:
 
     @classmethod
     def from_seed(cls, seed: int) -> "RandomStreams":
+        """One generator per stream, spawned from ``SeedSequence(seed)`` in field order, so
+        that each stream's draws do not depend on how many the others make (MODEL.md §9)."""
         children = np.random.SeedSequence(seed).spawn(len(fields(cls)))
         return cls(*(np.random.default_rng(child) for child in children))
