@@ -104,7 +104,7 @@ def program(problem: StepProblem, *, tie_break: float, tolerance: float,
                    np.zeros((n, 2)) if x_start is None else np.array(x_start, dtype=float),
                    np.array(params.rho1, dtype=float),
                    np.array(problem.robot_risk_bounded, dtype=np.bool_),
-                   np.full(n, params.d_m), numbers, flags)
+                   np.array(problem.move_limit, dtype=float), numbers, flags)
 
 
 def step(program_: Program, solver_: Solver):
