@@ -135,7 +135,7 @@ def program(problem: StepProblem, *, tie_break: float, tolerance: float,
                    np.zeros((n, 2)) if x_start is None else np.array(x_start, dtype=float),
                    np.array(params.rho1, dtype=float),
                    np.array(problem.robot_risk_bounded, dtype=np.bool_),
-                   np.full(n, params.d_m), numbers, flags,
+                   np.array(problem.move_limit, dtype=float), numbers, flags,
                    np.zeros(0, np.int64) if escapes is None else np.array(escapes[0], np.int64),
                    np.zeros((0, 2)) if escapes is None else np.array(escapes[1], dtype=float))
 

@@ -220,24 +220,25 @@ class SCPController(Controller):
         qp.reset()
         return qp
 
-    def _screened_pairs(self, problem: StepProblem, reach: float) -> np.ndarray:
+    def _screened_pairs(self, problem: StepProblem, reach: np.ndarray) -> np.ndarray:
         """Pairs that can come within d_n this step (all others cannot break spacing)."""
         i, k = problem.pairs
         gap = problem.robots[i] - problem.robots[k]
-        close = np.sqrt(np.einsum("pa,pa->p", gap, gap)) < problem.params.d_n + 2.0 * reach + 1e-9
+        close = (np.sqrt(np.einsum("pa,pa->p", gap, gap))
+                 < problem.params.d_n + (reach[i] + reach[k]) + 1e-9)
         return np.stack([i[close], k[close]], axis=1).astype(np.int64).reshape(-1, 2)
 
-    def _reach(self, problem: StepProblem) -> float:
-        """The move radius that can matter: d_m, capped where the robots could reach past
-        every target and every other robot with room to spare (a looser limit than that
-        changes nothing a step can gain, and 1e300 would overflow the QP)."""
+    def _reach(self, problem: StepProblem) -> np.ndarray:
+        """The move radius that can matter, per robot (N): d_m,i, capped where the robots
+        could reach past every target and every other robot with room to spare (a looser
+        limit than that changes nothing a step can gain, and 1e300 would overflow the QP)."""
         points = np.vstack([problem.robots, problem.target_mean])
         span = float(np.max(points.max(axis=0) - points.min(axis=0)))
         cap = (2.0 * span + problem.n_robots * problem.params.d_n
                + 20.0 * problem.team.risk_terms["spread"] + 100.0)
-        return min(problem.params.d_m, cap)
+        return np.minimum(problem.move_limit, cap)
 
-    def _start(self, problem: StepProblem, reach: float, nu: float, lin, merit: float):
+    def _start(self, problem: StepProblem, reach: np.ndarray, nu: float, lin, merit: float):
         """The best by merit of x0 (its linearisation ``lin`` and merit given),
         ``problem.x_start`` (a warm start) and the steepest-descent point on the move disc;
         its merit, its linearisation and which robots it pins (N, or None). Among obstacles,
@@ -253,7 +254,7 @@ class SCPController(Controller):
             candidates.append(project_to_move_limit(problem, np.array(problem.x_start)))
         grad = self._objective_gradient(problem, lin)
         norm = np.sqrt(np.einsum("na,na->n", grad, grad))[:, None]
-        steepest = x0 - reach * grad / np.where(norm > 0, norm, 1.0)
+        steepest = x0 - reach[:, None] * grad / np.where(norm > 0, norm, 1.0)
         candidates.append(project_to_move_limit(problem, steepest))
         escapes = _escapes(problem)
         if escapes is not None:
@@ -309,8 +310,8 @@ class SCPController(Controller):
         else:
             normal, spacing_rhs = np.zeros((0, 2)), np.zeros(0)
 
-        lower = np.maximum(-trust, -reach - offset)
-        upper = np.minimum(trust, reach - offset)
+        lower = np.maximum(-trust, -reach[:, None] - offset)
+        upper = np.minimum(trust, reach[:, None] - offset)
         if pinned is not None:
             lower[pinned] = upper[pinned] = 0.0
         lower, upper = lower.ravel(), upper.ravel()
@@ -491,7 +492,7 @@ class SCPController(Controller):
             return hold_position(problem), Solution(
                 x=hold_position(problem), solver_error=True,
                 diagnostics={"error": "the merit is not finite at the start"})
-        trust = reach
+        trust = float(reach.max())
         mu = np.zeros(self.n_robots)
         curvature = None
         solver_error = False
@@ -582,7 +583,7 @@ class SCPController(Controller):
                                                       solution.model_duals)
                 mu = solution.move_duals
                 if ratio > 0.75 and step_length >= 0.5 * trust:
-                    trust = min(2.0 * trust, 2.0 * reach)
+                    trust = min(2.0 * trust, 2.0 * float(reach.max()))
                 if step_length < 1e-10:
                     converged = True
                     break
@@ -615,7 +616,7 @@ def _rounding(problem: StepProblem) -> float:
 def _escapes(problem: StepProblem):
     """The robots whose clearance is out of reach this step (a least-violation row, MODEL.md
     §13) and each one's best point (robots K, points K×2), or None: x0_i moved the whole
-    move limit along ∇sd_o(x0_i) of its nearest such obstacle, where sd_o grows by d_m (the
+    move limit along ∇sd_o(x0_i) of its nearest such obstacle, where sd_o grows by d_m,i (the
     unique best point with one obstacle). The lens of points that keep the row is about
     1e-6 thin, too thin for the iterations to reach from outside it."""
     rows = _clearance_rows(problem)
@@ -631,7 +632,7 @@ def _escapes(problem: StepProblem):
         mine = np.flatnonzero(least & (rows.robot == i))
         row = mine[np.argmin(start[mine])]
         direction = grad[row] / max(float(np.sqrt(grad[row] @ grad[row])), 1e-300)
-        points[k] = problem.robots[i] + problem.params.d_m * direction
+        points[k] = problem.robots[i] + problem.move_limit[i] * direction
     moved = problem.robots.copy()
     moved[robots] = points
     return robots, project_to_move_limit(problem, moved)[robots]

@@ -24,7 +24,8 @@ from mjtrack.sim.episode import run_episode
 from mjtrack.sim.log import EpisodeLog
 from mjtrack.sim.metrics import SERIES, run_figures, run_series
 
-ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps", "robot_risk", "obstacle_blind")
+ARM_OPTIONS = ("risk_aware", "delta", "failure_scale", "steps", "robot_risk", "obstacle_blind",
+               "platform")
 DASK_CONNECT_TIMEOUT = "10s"
 
 
@@ -33,7 +34,7 @@ class Arm:
     """One treatment: a name, the controller (a registered name or ``package.module:Class``)
     and scenario options (:meth:`Scenario.with_options`: ``risk_aware``, ``delta``,
     ``failure_scale``, ``steps``, ``robot_risk`` ρ3 of MODEL.md §12, ``obstacle_blind`` of
-    MODEL.md §13)."""
+    MODEL.md §13, ``platform`` ``"point"`` of MODEL.md §14)."""
 
     name: str
     controller: str = "scp"
@@ -159,7 +160,9 @@ class Ensemble:
         runs that lost a sensor, ``runs_losing_a_robot`` the runs in which some robot
         lost all its deployed sensors, and the obstacles' figures of MODEL.md §13
         (``unseen_steps``, ``longest_unseen``, ``obstacle_contacts``, ``target_contacts``,
-        ``blocked_detection_share``: :func:`~mjtrack.sim.metrics.run_figures`)."""
+        ``blocked_detection_share``) and the platforms' of MODEL.md §14
+        (``arrival_error_mean``, ``_p95``, ``_max``, ``robot_contacts``: each as
+        :func:`~mjtrack.sim.metrics.run_figures` has it)."""
         figures = [run.figures for run in self.runs[arm]]
         first = [f["first_unobservable_step"] for f in figures]
         out = {"seeds": len(figures),
@@ -173,7 +176,8 @@ class Ensemble:
         out["first_failure_step"] = stat(f["first_failure_step"] for f in figures)
         out["runs_losing_a_robot"] = sum(f["robots_lost"] > 0 for f in figures)
         for name in ("unseen_steps", "longest_unseen", "obstacle_contacts", "target_contacts",
-                     "blocked_detection_share"):
+                     "blocked_detection_share", "arrival_error_mean", "arrival_error_p95",
+                     "arrival_error_max", "robot_contacts"):
             out[name] = stat(f[name] for f in figures)
         return out
 
