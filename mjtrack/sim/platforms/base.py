@@ -16,6 +16,7 @@ platform's dynamics beyond its body and its drive.
 """
 
 import abc
+import math
 from dataclasses import asdict, dataclass, fields
 from importlib import resources
 from typing import ClassVar
@@ -28,6 +29,13 @@ from mjtrack.errors import InputError
 
 GRAVITY = 9.81
 """m/s², as ``models/scene.xml`` has it."""
+
+REACH_TOLERANCE = 1.0 + 1e-6
+"""A plan counts as within the reach v_max·T up to this factor (the program's move limit
+holds to its solver's tolerance)."""
+
+HELD = 1e-3
+"""Metres: a plan this near the last one says stay there (a goal held, not a move)."""
 
 
 def model_file(name: str) -> str:
@@ -99,6 +107,17 @@ class Platform(abc.ABC):
               timestep: float) -> "Drive":
         """The low-level controller of the robots ``robots`` ((index, platform) pairs, all of
         this kind) in the compiled ``model``, whose physics steps ``timestep`` seconds."""
+
+
+def approach_speed(distance: float, gain: float, accel: float) -> float:
+    """The speed at which to close a ``distance`` (m) to a point at rest, ArduPilot's
+    ``sqrt_controller`` (AC_AttitudeControl): gain·d where that is gentle, √(2·accel·(d −
+    accel/(2·gain²))) beyond d = accel/gain², so that braking at ``accel`` (m/s²) from
+    that speed stops on the point; continuous at the join."""
+    linear = accel / (gain * gain)
+    if distance <= linear:
+        return gain * distance
+    return math.sqrt(2.0 * accel * (distance - 0.5 * linear))
 
 
 def read_number(value, field: str, rule: dict) -> float:
