@@ -11,12 +11,19 @@ per physics step).
 
 The controller (every 1/``control_rate`` s), after Lee, Leok and McClamroch (2010):
 
-1. Position. The plans become a reference that runs at constant velocity from the last
-   plan g⁻ to this one g over the control period T: r(t) = g⁻ + (g − g⁻)·t/T,
-   ṙ = (g − g⁻)/T (its speed within v_max), the path the robot would fly had it kept to
-   every plan (at the start, g⁻ is where it stands). The commanded acceleration is
-   a = K_p(r − p) + K_v(ṙ − ṗ) in the plane (ω_n = 2.5 rad/s, critically damped), its length
-   within g·tan(tilt_max), and a_z = K_pz(z* − z) − K_vz ż for the altitude z*
+1. Position and velocity, as ArduPilot's position controller (AC_PosControl) runs them.
+   A plan within reach (‖g − p₀‖ ≤ v_max·T, p₀ where the robot stood when it began)
+   becomes a reference that runs at constant velocity to it over the control period T,
+   r(t) = p₀ + ṙ·t, ṙ = (g − p₀)/T: the plan's displacement as a velocity feed-forward,
+   held from one period to the next, so the robot stops only where a plan says stay (a plan
+   within 1 mm of the last one, or one beyond reach: the reference is then g itself, at
+   rest). The velocity set-point is v* = ṙ + s(r − p), s ArduPilot's square-root
+   controller (:func:`~mjtrack.sim.platforms.base.approach_speed`: P_pos·e near the
+   reference, √(2·a_max·e) beyond, so the robot can brake to it at a_max = g·tan(tilt_max)),
+   its length within v_max; the commanded acceleration a = P_vel(v* − ṗ) in the plane, its
+   length within a_max, with ArduPilot Copter's default gains P_pos = 1 /s
+   (``PSC_POSXY_P``) and P_vel = 2 /s (``PSC_VELXY_P``; its I and D terms are left out, as
+   nothing pushes the robot here); a_z = K_pz(z* − z) − K_vz ż for the altitude z*
    (ω_n = 4 rad/s, critically damped).
 2. Thrust and attitude. The thrust vector F = m(a + g e_z) sets the desired body axis
    b3* = F/‖F‖ and, with the heading held at its start, the desired attitude R*; the
@@ -35,7 +42,16 @@ import mujoco
 import numpy as np
 
 from mjtrack.errors import InputError
-from mjtrack.sim.platforms.base import GRAVITY, Drive, Platform, every, model_file
+from mjtrack.sim.platforms.base import (
+    GRAVITY,
+    HELD,
+    REACH_TOLERANCE,
+    Drive,
+    Platform,
+    approach_speed,
+    every,
+    model_file,
+)
 
 NOMINAL_MASS = 1.325
 """The mass of ``quadrotor.xml`` (kg); a scenario's mass scales every part's."""
@@ -44,14 +60,16 @@ SENSOR_BELOW_BASE = 0.06
 MARKER_HEIGHT = 0.12
 """The targets' markers stand this high: altitude is the sensor's height above them."""
 ROTORS = 4
-POSITION_FREQUENCY = 2.5
+POSITION_GAIN = 1.0
+"""P_pos (1/s): ArduPilot Copter's PSC_POSXY_P."""
+VELOCITY_GAIN = 2.0
+"""P_vel (1/s): ArduPilot Copter's PSC_VELXY_P."""
 ALTITUDE_FREQUENCY = 4.0
 ATTITUDE_FREQUENCY = 12.0
 ATTITUDE_DAMPING = 0.8
 YAW_FREQUENCY = 4.0
-KP, KV = POSITION_FREQUENCY ** 2, 2.0 * POSITION_FREQUENCY
 KPZ, KVZ = ALTITUDE_FREQUENCY ** 2, 2.0 * ALTITUDE_FREQUENCY
-"""The position and altitude loops' gains: critically damped at their frequencies."""
+"""The altitude loop's gains: critically damped at its frequency."""
 HOVER_MARGIN = 1.2
 """The rotors together must lift this many times the robot's weight."""
 
@@ -141,7 +159,7 @@ class _Rotorcraft:
         self.max_thrust = platform.max_thrust
         self.heading = (math.cos(platform.heading), math.sin(platform.heading))
         self.heading_angle = platform.heading
-        self.start = self.goal = (0.0, 0.0)
+        self.start = self.feed = self.goal = (0.0, 0.0)
 
 
 class QuadrotorDrive(Drive):
@@ -161,33 +179,42 @@ class QuadrotorDrive(Drive):
                                                          0.0, math.sin(half))
             data.qvel[craft.dof: craft.dof + 6] = 0.0
             data.ctrl[craft.actuators] = craft.mass * GRAVITY / ROTORS
-            craft.goal = tuple(data.qpos[craft.qpos: craft.qpos + 2].tolist())
+            craft.start = craft.goal = tuple(data.qpos[craft.qpos: craft.qpos + 2].tolist())
 
     def begin(self, data, goals, period: float) -> None:
-        """A new plan: the reference runs from the last plan (where the robot would be,
-        had it kept to it) to this one."""
+        """A new plan: within reach (‖g − p₀‖ ≤ v_max·T) the reference runs from where the
+        robot stands to the plan, r(t) = p₀ + ṙ·t, ṙ = (g − p₀)/T; beyond reach, or within
+        1 mm of the last plan (one that says stay), it is the plan itself, at rest."""
         self.period = period
-        for craft, goal in zip(self.craft, goals.tolist(), strict=True):
-            craft.start, craft.goal = craft.goal, tuple(goal)
+        qpos = data.qpos
+        for craft, (gx, gy) in zip(self.craft, goals.tolist(), strict=True):
+            x, y = qpos[craft.qpos: craft.qpos + 2].tolist()
+            fx, fy = (gx - x) / period, (gy - y) / period
+            held = math.hypot(gx - craft.goal[0], gy - craft.goal[1]) < HELD
+            if held or math.hypot(fx, fy) > craft.max_speed * REACH_TOLERANCE:
+                x, y, fx, fy = gx, gy, 0.0, 0.0
+            craft.start, craft.feed, craft.goal = (x, y), (fx, fy), (gx, gy)
 
     def command(self, data, goals, time_left) -> None:
-        progress = min(1.0, max(0.0, 1.0 - time_left / self.period))
-        moving = progress < 1.0
+        elapsed = max(0.0, self.period - time_left)
         qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
-        for craft, (gx, gy) in zip(self.craft, goals.tolist(), strict=True):
+        for craft in self.craft:
             a, b = craft.qpos, craft.dof
             px, py, pz, qw, qx, qy, qz = qpos[a: a + 7].tolist()
             vx, vy, vz, wx, wy, wz = qvel[b: b + 6].tolist()
-            sx, sy = craft.start
-            # 1. the reference, r = g⁻ + (g − g⁻)·t/T and ṙ, and the acceleration it asks
-            fx = fy = 0.0
-            if moving:
-                fx, fy = (gx - sx) / self.period, (gy - sy) / self.period
-                speed = math.hypot(fx, fy)
-                if speed > craft.max_speed:
-                    fx, fy = fx * craft.max_speed / speed, fy * craft.max_speed / speed
-            ax = KP * (sx + (gx - sx) * progress - px) + KV * (fx - vx)
-            ay = KP * (sy + (gy - sy) * progress - py) + KV * (fy - vy)
+            (sx, sy), (fx, fy) = craft.start, craft.feed
+            # 1. the reference r = p₀ + ṙ·t, the velocity v* = ṙ + s(r − p) that closes on
+            # it, and the acceleration a = P_vel(v* − ṗ) that gives that velocity
+            ex = sx + fx * elapsed - px
+            ey = sy + fy * elapsed - py
+            error = math.hypot(ex, ey)
+            if error > 0.0:
+                closing = approach_speed(error, POSITION_GAIN, craft.max_accel) / error
+                fx, fy = fx + closing * ex, fy + closing * ey
+            speed = math.hypot(fx, fy)
+            if speed > craft.max_speed:
+                fx, fy = fx * craft.max_speed / speed, fy * craft.max_speed / speed
+            ax, ay = VELOCITY_GAIN * (fx - vx), VELOCITY_GAIN * (fy - vy)
             push = math.hypot(ax, ay)
             if push > craft.max_accel:
                 ax, ay = ax * craft.max_accel / push, ay * craft.max_accel / push
