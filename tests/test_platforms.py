@@ -18,7 +18,8 @@ from mjtrack.errors import InputError
 from mjtrack.model.obstacles import Footprints
 from mjtrack.sim.episode import run_episode
 from mjtrack.sim.platforms import PLATFORMS, Point, Quadrotor, Unicycle, as_point, read_platform
-from mjtrack.sim.platforms.quadrotor import MARKER_HEIGHT, SENSOR_BELOW_BASE
+from mjtrack.sim.platforms.quadrotor import MARKER_HEIGHT, SENSOR_BELOW_BASE, VELOCITY_GAIN
+from mjtrack.sim.platforms.unicycle import RATE_GAIN
 from mjtrack.sim.world import OBSTACLE_BODY, World, compose, model_path
 
 TIMESTEP = 0.01
@@ -142,6 +143,42 @@ def test_a_quadrotor_holds_its_altitude_at_hover_and_under_a_step(timestep):
     assert np.linalg.norm(world.robot_positions() - [3.0, 0.0]) < 0.02
     sensor = world.sight_points()[0][0]
     assert sensor[2] - MARKER_HEIGHT == pytest.approx(platform.altitude, abs=0.05)
+
+
+def drive_straight_plans(platform, steps):
+    """Plan after plan 80 % of v_max·T straight ahead (+x) of where the robot arrived, as
+    the program plans from arrivals: each step's arrival error."""
+    world = one_robot(platform)
+    step = 0.8 * platform.max_speed * PERIOD
+    errors = []
+    for _ in range(steps):
+        goal = world.robot_positions() + [[step, 0.0]]
+        world.drive(goal, FAR_TARGETS, SUBSTEPS)
+        errors.append(np.linalg.norm(world.robot_positions() - goal))
+    return np.array(errors), step / PERIOD
+
+
+@pytest.mark.parametrize("platform", [Unicycle(), Quadrotor()], ids=["unicycle", "quadrotor"])
+def test_a_straight_run_of_plans_is_followed_as_fast_as_the_platform_accelerates(platform):
+    """From rest, plans at 80 % of the reach v_max·T straight ahead. Each plan asks for the
+    speed v of the plans; the robot's speed loop of gain k (the unicycle's wheel-speed loop,
+    20 /s; the quadrotor's velocity loop, P_vel = 2 /s) accelerates at its limit a_max (the
+    unicycle's wheel torque on its mass and wheels, 1.64 m/s²; the quadrotor's g·tan(tilt_max),
+    5.7 m/s²) until it is a_max/k short of v, then closes that exponentially. It so falls
+    v²/(2·a_max) + a_max/(2k²) behind a robot that had cruised at v from the start, the sum
+    of its arrival errors; the drives may lose a fifth more to their other loops (heading,
+    attitude), then follow within a millimetre. A drive that stopped on every plan, or did
+    not carry its speed over, would miss most of every plan."""
+    errors, speed = drive_straight_plans(platform, 60)
+    if platform.kind == "unicycle":
+        world = one_robot(platform)
+        max_accel = platform.max_torque / world.drives[0].robots[0].drive_torque
+        gain = RATE_GAIN
+    else:
+        max_accel, gain = 9.81 * math.tan(platform.max_tilt), VELOCITY_GAIN
+    shortfall = speed ** 2 / (2.0 * max_accel) + max_accel / (2.0 * gain ** 2)
+    assert shortfall * 0.98 < errors.sum() < 1.2 * shortfall
+    assert errors[-20:].max() < 1e-3
 
 
 def test_the_quadrotor_mixer_makes_the_thrust_and_torques_asked_for():
