@@ -86,6 +86,8 @@ class TrackingEnv(gymnasium.Env):
         self._renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Gymnasium's reset: a new episode (its seed drawn from the env's generator when None)
+        and its first observation, with info ``{"failures": ()}``."""
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(2**31)) if seed is None else seed
         problem = self.loop.reset(episode_seed)
@@ -99,6 +101,8 @@ class TrackingEnv(gymnasium.Env):
         return None if self._observation is None else self._observation.problem
 
     def step(self, action):
+        """Gymnasium's step: move each robot by its action row (clipped to the unit disc, scaled
+        by its reach d_m,i) and return observation, reward, terminated, truncated and info."""
         if self._observation is None:
             raise RuntimeError("call reset() before step(), and again after the episode ends")
         problem = self._observation.problem
@@ -148,6 +152,7 @@ class TrackingEnv(gymnasium.Env):
         return np.array(canvas.image)
 
     def close(self):
+        """Release the renderer, if one was made."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -42,6 +42,8 @@ class Arm:
 
     @classmethod
     def of(cls, name: str, controller: str = "scp", **options) -> "Arm":
+        """The arm ``name`` running ``controller`` with the run options ``options`` (the keys of
+        :data:`ARM_OPTIONS`); an unknown option is refused naming the arm."""
         unknown = sorted(set(options) - set(ARM_OPTIONS))
         if unknown:
             raise InputError(f"arms.{name}", f"unknown option(s) {unknown}; allowed: "
@@ -88,6 +90,7 @@ class Run:
 
 @dataclass(frozen=True)
 class RunFailure:
+    """A run of an ensemble that raised: its arm, its index in the arm, its seed and the error."""
     arm: str
     index: int
     seed: int

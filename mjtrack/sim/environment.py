@@ -57,6 +57,8 @@ class Environment:
         self.seed = scenario.seed
 
     def reset(self, seed: int | None = None) -> StepProblem:
+        """Start an episode from ``seed`` (the scenario's when None): fresh random streams, the
+        world and the task at time zero; returns the first step's program."""
         self.seed = self.scenario.seed if seed is None else int(seed)
         self.streams = RandomStreams.from_seed(self.seed)
         self.task.initialize_episode(self.world, self.streams)
@@ -67,6 +69,7 @@ class Environment:
 
     @property
     def done(self) -> bool:
+        """Whether the scenario's steps are all taken."""
         return self.task.t >= self.scenario.steps
 
     def step(self, x: np.ndarray) -> Transition:

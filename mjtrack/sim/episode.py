@@ -72,6 +72,7 @@ def _bad_start(problem: StepProblem, start) -> str:
 
 
 def record(decision: Decision, transition: Transition) -> StepRecord:
+    """One step's row of the log: what the controller decided and what the world then did."""
     seen, evaluation = transition.observation, decision.evaluation
     return StepRecord(
         estimate=seen.estimate, covariance=seen.covariance,

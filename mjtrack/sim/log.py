@@ -156,6 +156,8 @@ class EpisodeLog:
     @classmethod
     def from_records(cls, header: LogHeader, initial: State, records: list[StepRecord],
                      interrupted: bool = False) -> "EpisodeLog":
+        """The log of an episode from its header, its initial state and one record per step
+        taken (``interrupted``: it stopped before the scenario's steps)."""
         n, m = header.team.n_robots, header.team.n_targets
         states = [initial, *(record.after for record in records)]
 
@@ -202,6 +204,7 @@ class EpisodeLog:
 
     @property
     def steps(self) -> int:
+        """The number of control steps logged."""
         return len(self.planned)
 
     def arrival_error(self) -> np.ndarray:

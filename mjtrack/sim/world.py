@@ -46,6 +46,7 @@ sensor per body tells its contacts with any obstacle from those with the floor."
 
 
 def model_path(name: str) -> str:
+    """The path of the bundled MJCF file ``name`` (package data of ``mjtrack.mjcf``)."""
     return str(resources.files("mjtrack.mjcf") / name)
 
 
@@ -291,6 +292,7 @@ class World:
 
     @property
     def has_obstacles(self) -> bool:
+        """Whether the scene holds obstacle geoms (MODEL.md §13)."""
         return bool(self._obstacle_geoms.size)
 
     def _addresses(self, kind, count, field):
@@ -334,6 +336,8 @@ class World:
         return self.data.sensordata[start: start + len(names)], first, second
 
     def reset(self, robots: np.ndarray, targets: np.ndarray) -> None:
+        """Time zero with the robots at ``robots`` (N×2) and the targets at ``targets`` (M×2), at
+        rest, every drive reset."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._robot_q] = robots
         self.data.qpos[self._target_q] = targets
@@ -505,10 +509,13 @@ class World:
         return headings, heights
 
     def get_state(self) -> np.ndarray:
+        """MuJoCo's integration state (``mj_getState`` of :data:`STATE_SPEC`), a row of the
+        log's ``states``."""
         state = np.empty(self.state_size)
         mujoco.mj_getState(self.model, self.data, state, self.state_spec)
         return state
 
     def set_state(self, state: np.ndarray) -> None:
+        """Restore a state :meth:`get_state` returned, derived quantities recomputed."""
         mujoco.mj_setState(self.model, self.data, state, self.state_spec)
         mujoco.mj_forward(self.model, self.data)
