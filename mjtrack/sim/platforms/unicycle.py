@@ -5,9 +5,9 @@
 Defaults (a Pioneer 3-DX, the classic two-wheel-and-caster research robot; Adept
 MobileRobots' datasheet): top speed 1.2 m/s, turn rate 300°/s = 5.24 rad/s, mass 9 kg,
 wheels 195 mm across; 0.33 m between the wheels (Player/Stage's and Webots' models of it).
-Not from the datasheet: each wheel motor's torque limit, 0.75 N·m (about 1.7 m/s² on level
-ground, top speed in 0.7 s), and the controller's rate, 50 Hz (ROS diff_drive_controller's
-default).
+Not from the datasheet: each wheel motor's torque limit, 0.75 N·m (1.64 m/s² on level
+ground, the wheels' own inertia counted: top speed in 0.73 s), and the controller's rate,
+50 Hz (ROS diff_drive_controller's default).
 
 The low-level controller (every 1/``control_rate`` s) follows the plan the way a mobile
 robot's stack follows a path, with the plan's displacement as a velocity feed-forward. A
@@ -25,14 +25,15 @@ Autonomous Mobile Robots*, 2nd ed., §3.6), with h = (cos θ, sin θ), h⊥ = (�
 which moves the point ahead at u. s is ArduPilot's square-root controller
 (:func:`~mjtrack.sim.platforms.base.approach_speed`): k_p·e near the reference
 (k_p = 4 /s, a quarter second), √(2·a_b·e) beyond it, so that the robot can brake onto it
-at a_b, half the acceleration its motors give (0.85 m/s² for the defaults); l = 0.35 m
+at a_b, half the acceleration its motors give (0.82 m/s² for the defaults); l = 0.35 m
 (about the track) keeps the heading loop, |u|/l ≤ 3.4 /s, within what the turn's torque
 follows. It never drives backwards: where h·u < 0 it first brakes to 0.1 m/s, then turns on
 the spot towards u, ω = ±min(ω_max, k_θ|α|, √(2ε_b|α|)), α the bearing of u from the
 heading (k_θ = 4 /s), ε_b half the angular acceleration the turn's share of the torque
-gives, so that it stops turning on the bearing. ω is clipped to ±ω_max, then v lowered
-until neither wheel's rim exceeds v_max (v + |ω|·b/2 ≤ v_max, b the track). Each wheel's
-torque is what closes the speed and turn-rate errors at 20 /s (0.05 s, a fourteenth of the
+gives (2.6 rad/s² for the defaults), so that it stops turning on the bearing. ω is
+clipped to ±ω_max, then v lowered until neither wheel's rim exceeds v_max
+(v + |ω|·b/2 ≤ v_max, b the track). Each wheel's
+torque is what closes the speed and turn-rate errors at 20 /s (0.05 s, a fifteenth of the
 time to top speed), the turn first but within 60 % of ``max_torque`` (the rest holds the
 speed: turning on the spot, the chassis's centre of mass behind the axle pulls it back),
 the drive with what is left, plus what the hinge's damping takes at the wheel's speed now;
@@ -187,7 +188,8 @@ class UnicycleDrive(Drive):
                 speed = along
                 turn = min(robot.max_turn_rate, max(-robot.max_turn_rate, across / LOOK_AHEAD))
             else:
-                # behind: turn on the spot towards u, to stop on its bearing
+                # behind: brake, then turn on the spot towards u, slowing to stop on its
+                # bearing
                 alpha = abs(math.atan2(across, along))
                 speed = turn = 0.0
                 if vx * cos + vy * sin < ROLLING:
