@@ -75,30 +75,64 @@ class StepResult:
                       error=self.error or None)
 
 
+def hard_deficits(problem: StepProblem, x: np.ndarray) -> dict[str, np.ndarray]:
+    """How far x falls short of each hard constraint of MODEL.md §8 that x0 itself may break,
+    element by element (positive where broken): spacing per pair i < k, d_n − ‖x_i − x_k‖, and
+    among obstacles clearance per robot, r_c − min_o sd_o(x_i) (MODEL.md §13; empty without
+    obstacles). (The move limit is no such constraint: an x beyond it is no admissible answer
+    at all.)"""
+    clearance = problem.clearance(x)
+    return {"spacing": problem.spacing_deficit(x),
+            "clearance": np.zeros(0) if clearance is None else -clearance}
+
+
 def hard_violations(problem: StepProblem, x: np.ndarray) -> dict[str, float]:
-    """How far x breaks each hard constraint of MODEL.md §8 that x0 itself may break (0 where
-    it holds): spacing, ‖x_i − x_k‖ ≥ d_n, and among obstacles clearance, sd_o(x_i) ≥ r_c
-    (MODEL.md §13). (The move limit is no such constraint: an x beyond it is no admissible
-    answer at all.)"""
-    return {"spacing": problem.spacing_violation(x), "clearance": problem.clearance_violation(x)}
+    """The largest of each of :func:`hard_deficits` (0 where every element holds)."""
+    return {name: float(max(0.0, deficit.max())) if deficit.size else 0.0
+            for name, deficit in hard_deficits(problem, x).items()}
+
+
+def worsened(problem: StepProblem, x: np.ndarray) -> str:
+    """'' when x keeps every pair's spacing and every robot's clearance that x0 kept, and
+    takes no robot deeper inside r_c of an obstacle than x0 was; else which one and by how
+    much. Judged element by element, so that a robot that starts too close to a wall does not
+    excuse another's driving into one. (A pair that x0 already brought closer than d_n may
+    close further: trading one pair's spacing for another's is how a team leaves a bunched
+    start, ``infeasible_start``.)"""
+    start, at_x = hard_deficits(problem, problem.robots), hard_deficits(problem, x)
+    for name in at_x:
+        broke = start[name] > SPACING_TOLERANCE
+        if name == "spacing":
+            allowed = np.where(broke, np.inf, SPACING_TOLERANCE)
+        else:
+            allowed = np.where(broke, start[name], 0.0) + SPACING_TOLERANCE
+        worse = np.flatnonzero(at_x[name] > allowed)
+        if worse.size:
+            worst = worse[np.argmax(at_x[name][worse] - allowed[worse])]
+            if name == "spacing":
+                i, k = (int(index[worst]) for index in problem.pairs)
+                which = f"spacing of robots {i} and {k}"
+            else:
+                which = f"clearance of robot {int(worst)}"
+            was = f"x0 broke it by {start[name][worst]:.3g}" if broke[worst] else "x0 kept it"
+            return f"x breaks the {which} by {at_x[name][worst]:.3g} where {was}"
+    return ""
 
 
 def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution,
                   at_x: dict[str, float] | None = None) -> str:
     """The first status of :data:`STATUSES` after ``controller_error`` that applies to an
     admissible answer, settled from the exact evaluation at x and x0 whatever the solution
-    claims: an x that breaks a hard constraint x0 kept is ``solver_error`` (the solve failed
-    to keep what it started with), one that still breaks a constraint x0 broke is
-    ``infeasible_start``; neither is ever ``optimal``. ``at_x`` is
-    :func:`hard_violations` at x when the caller has computed it."""
-    if solution.solver_error:
+    claims: an x that breaks a pair's spacing or a robot's clearance that x0 kept, or takes
+    a robot deeper inside r_c (:func:`worsened`), is ``solver_error`` (the solve failed to
+    keep what it started with), one that still breaks a constraint x0 broke is
+    ``infeasible_start``; neither is ever ``optimal``. ``at_x`` is :func:`hard_violations`
+    at x when the caller has computed it."""
+    if solution.solver_error or worsened(problem, x):
         return "solver_error"
-    at_start = hard_violations(problem, problem.robots)
     if at_x is None:
         at_x = hard_violations(problem, x)
-    if any(at_x[name] > SPACING_TOLERANCE >= at_start[name] for name in at_x):
-        return "solver_error"
-    if any(at_x[name] > SPACING_TOLERANCE for name in at_x):
+    if any(violation > SPACING_TOLERANCE for violation in at_x.values()):
         return "infeasible_start"
     if not problem.observable:
         return "unobservable"
@@ -222,12 +256,19 @@ class Controller(abc.ABC):
         flags = Solution(x, solver_error=bool(solution.solver_error),
                          max_iterations=bool(solution.max_iterations))
         diagnostics = _diagnostics(solution.diagnostics)
+        held = worsened(problem, x)
+        if held:
+            # x0 keeps every constraint x0 kept and breaks none further: the best admissible
+            # move left when the solve's own does not
+            x = hold_position(problem)
+            excess = 0.0
+            diagnostics = {**diagnostics, "held": f"{held}: held at x0"}
         # The move excess and hard violations at x serve the admissibility check, the status
         # and the answer's max_violation alike: computed once.
         at_x = hard_violations(problem, x)
         worst = max(0.0, excess, *at_x.values())
-        return StepResult(x=x, status=settle_status(problem, x, flags, at_x),
-                          solve_time_s=elapsed,
+        status = "solver_error" if held else settle_status(problem, x, flags, at_x)
+        return StepResult(x=x, status=status, solve_time_s=elapsed,
                           evaluation=problem.evaluate(x, max_violation=worst),
                           iterations=int(iterations), diagnostics=diagnostics)
 

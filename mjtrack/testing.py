@@ -20,7 +20,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from mjtrack.controllers import Controller, Solution, StepResult
-from mjtrack.controllers.base import MOVE_TOLERANCE, STATUSES, hard_violations
+from mjtrack.controllers.base import MOVE_TOLERANCE, STATUSES, worsened
 from mjtrack.errors import InputError
 from mjtrack.generate import random_problem
 from mjtrack.model.problem import StepProblem
@@ -248,19 +248,18 @@ class _Checker:
 
     def claims_only_what_holds(self, where, before, solution) -> None:
         """A Solution without ``solver_error`` claims to have solved the program: its x must
-        keep every hard constraint that x0 kept (plan() answers solver_error otherwise)."""
+        keep every pair's spacing and robot's clearance that x0 kept and take no robot deeper
+        inside r_c (plan() answers solver_error, held at x0, otherwise)."""
         x, _ = real_array(solution.x)
         if x is None or x.shape != before.robots.shape or bool(solution.solver_error):
             return
-        at_start, at_x = hard_violations(before, before.robots), hard_violations(before, x)
-        for name, violation in at_x.items():
-            if violation > self.tolerance >= at_start[name]:
-                constraint = {"spacing": "‖x_i − x_k‖ ≥ d_n",
-                              "clearance": "sd_o(x_i) ≥ r_c (MODEL.md §13)"}[name]
-                raise ControllerCheckError(
-                    f"{where}: solve() claims success (no solver_error) but its x breaks "
-                    f"{name} by {violation:.3g} where x0 kept it; keep {constraint} from "
-                    f"a feasible start, or return Solution(..., solver_error=True)")
+        broken = worsened(before, x)
+        if broken:
+            raise ControllerCheckError(
+                f"{where}: solve() claims success (no solver_error) but its {broken}; keep "
+                f"‖x_i − x_k‖ ≥ d_n and sd_o(x_i) ≥ r_c (MODEL.md §13) where x0 keeps them, "
+                f"take no robot deeper inside r_c, or return Solution(..., "
+                f"solver_error=True)")
 
     def check_answer(self, where, before, result, hold) -> None:
         x = self.admissible(where, before, result.x, "plan()")

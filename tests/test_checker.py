@@ -269,7 +269,7 @@ def test_breaking_spacing_from_a_feasible_start_is_not_optimal():
     assert Converges(2, 1).plan(tight).status == "solver_error"
     with pytest.raises(ControllerCheckError, match=r"problems\[0\]: solve\(\) claims success "
                                                    r"\(no solver_error\) but its x breaks "
-                                                   r"spacing"):
+                                                   r"the spacing of robots 0 and 1"):
         check_controller(Converges, problems=[tight])
     with pytest.raises(ControllerCheckError, match=r"problem 6 \(seed 6, N=2, M=2, "
                                                    r"near_start=True\): solve\(\) claims success"):

@@ -176,7 +176,8 @@ def test_a_plug_in_cannot_poison_what_later_steps_of_its_team_read():
        gap=st.floats(0.5, 1.5))
 def test_an_answer_that_breaks_spacing_where_x0_kept_it_is_never_optimal(offset, gap):
     """The status comes from the exact evaluation, not the Solution's claim: a feasible x0
-    and an x closer than d_n is solver_error (solve-step said optimal, max_violation 0.45)."""
+    and an x closer than d_n is solver_error (solve-step said optimal, max_violation 0.45),
+    and the robots hold at x0, the best admissible move left."""
     from mjtrack.generate import random_problem
 
     problem = random_problem(np.random.default_rng(3), 2, 2, near_start=True)
@@ -187,11 +188,10 @@ def test_an_answer_that_breaks_spacing_where_x0_kept_it_is_never_optimal(offset,
     controller = _Given(2, 2)
     controller.x = robots + offset * d_m / np.sqrt(2)
     result = controller.plan(problem)
-    broken = problem.spacing_violation(result.x) > 1e-9
-    kept = problem.spacing_violation(robots) <= 1e-9
-    assert result.status != "controller_error"
-    if broken:
-        assert result.status == ("solver_error" if kept else "infeasible_start")
-        assert result.evaluation.max_violation > 0
+    assert problem.spacing_violation(robots) == 0.0
+    if problem.spacing_violation(controller.x) > 1e-9:
+        assert result.status == "solver_error" and "robots 0 and 1" in result.diagnostics["held"]
+        assert np.array_equal(result.x, robots) and result.evaluation.max_violation == 0.0
     else:
+        assert np.array_equal(result.x, controller.x)
         assert result.status in ("optimal", "unobservable")

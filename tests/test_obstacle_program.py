@@ -370,7 +370,7 @@ def retreat_problem():
 
 def test_an_answer_that_breaks_clearance_x0_kept_is_a_solver_error():
     """A controller that backs into the disc (straight back, its move limit's length) gets
-    solver_error from plan(), never optimal."""
+    solver_error from plan(), never optimal, and the robots hold at x0."""
     from mjtrack.controllers.base import Controller, Solution
 
     class Backs(Controller):
@@ -382,8 +382,37 @@ def test_an_answer_that_breaks_clearance_x0_kept_is_a_solver_error():
     problem = retreat_problem()
     assert problem.clearance_violation(problem.robots) == 0.0
     result = Backs(2, 2).plan(problem)
-    assert result.evaluation.clearance[0] < 0 and result.evaluation.max_violation > 0
     assert result.status == "solver_error"
+    assert result.diagnostics["held"].startswith("x breaks the clearance of robot 0 by ")
+    assert np.array_equal(result.x, problem.robots)
+    assert result.evaluation.clearance.min() >= 0 and result.evaluation.max_violation == 0
+
+
+def test_one_robot_starting_inside_clearance_does_not_excuse_another_driving_in():
+    """Robot 1 starts inside r_c of a second disc and may stay there; robot 0, clear at x0,
+    backs into the first disc: that is solver_error (judged robot by robot, not by the
+    team's worst), held at x0. Holding still, robot 1 still inside, is infeasible_start."""
+    from mjtrack.controllers.base import Controller, Solution
+
+    class Backs(Controller):
+        move = (0, -0.999)
+
+        def solve(self, problem):
+            return Solution(x=problem.robots + np.array([self.move, (0.0, 0.0)])
+                            * problem.params.d_m)
+
+    problem = retreat_problem()
+    data = problem.to_dict()
+    inside = np.array(data["robots"][1]) + (0.0, problem.params.clearance + 0.2)
+    data["obstacles"].append({"kind": "disc", "center": inside.tolist(), "radius": 0.3})
+    problem = StepProblem.from_dict(data)
+    start = problem.clearance(problem.robots)
+    assert start[0] >= 0 > start[1]
+    result = Backs(2, 2).plan(problem)
+    assert result.status == "solver_error" and "robot 0" in result.diagnostics["held"]
+    assert np.array_equal(result.x, problem.robots)
+    Backs.move = (0.0, 0.0)
+    assert Backs(2, 2).plan(problem).status == "infeasible_start"
 
 
 @pytest.mark.parametrize("backend", ["osqp", "daqp"])
