@@ -2,6 +2,7 @@
 keeps the steps done (exit 130)."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -90,7 +91,7 @@ def _start_run(tmp_path):
     def gather():
         for chunk in iter(lambda: child.stderr.read(64), ""):
             errors.append(chunk)
-            if "/20000" in "".join(errors[-3:]) and " 0/20000" not in "".join(errors[-3:]):
+            if stepped(errors) > 0:
                 stepping.set()
         stepping.set()
 
@@ -99,18 +100,30 @@ def _start_run(tmp_path):
     return child, errors
 
 
+def stepped(errors: list[str]) -> int:
+    """The most steps the run's progress bar has shown so far (0 before it shows any)."""
+    return max(map(int, re.findall(r"(\d+)/20000", "".join(errors))), default=0)
+
+
+STEPS_AFTER_THE_SIGNAL = 500
+"""How many steps past what its bar last showed a stopped run may log: the bar lags by its
+refresh interval and the pipe's buffering (up to about 100 steps seen, at several hundred
+steps a second), never by the thousands a lost signal runs on (counted in steps, not
+seconds, so that a loaded machine does not fail it)."""
+
+
 @pytest.mark.parametrize("extra", [0.1, 0.55, 1.0])
 def test_ctrl_c_during_a_run_stops_it_at_once_and_keeps_the_steps(tmp_path, extra):
     child, errors = _start_run(tmp_path)
     time.sleep(extra)
-    sent = time.monotonic()
+    shown = stepped(errors)
     child.send_signal(signal.SIGINT)
     stdout = child.stdout.read()
-    child.wait(timeout=60)
+    child.wait(timeout=120)
     stderr = "".join(errors)
     assert child.returncode == 130, (stdout, stderr[-2000:])
-    assert time.monotonic() - sent < 15.0  # the stop is at once; saving the log and plots follows
     assert "interrupted after" in stdout
     assert "Solver interrupted" not in stderr, "OSQP's own handler took the signal"
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["interrupted"] and 0 < summary["steps"] < 20000
+    assert summary["steps"] <= shown + STEPS_AFTER_THE_SIGNAL, (summary["steps"], shown)
