@@ -481,14 +481,14 @@ def add_run_options(p) -> None:
                    help="a registered name (see 'mjtrack controllers') or package.module:Class")
     p.add_argument("--no-risk", action="store_true", help="the paper's no-risk ablation")
     p.add_argument("--robot-risk", type=robot_risk, metavar="RHO3",
-                   help="bound each robot's expected detections per step by RHO3 (MODEL.md §12); "
-                        "'off' turns a scenario's bound off")
+                   help="bound each robot's expected detections per step by RHO3 (docs/model.md "
+                        "§12); 'off' turns a scenario's bound off")
     p.add_argument("--obstacle-blind", action="store_true",
                    help="the program ignores the obstacles (no clearance, v = 1); the world "
-                        "keeps them (MODEL.md §13)")
+                        "keeps them (docs/model.md §13)")
     p.add_argument("--platform", choices=["point"],
                    help="every robot the paper's point, a single integrator, its reach and "
-                        "height kept (MODEL.md §14)")
+                        "height kept (docs/model.md §14)")
     p.add_argument("--steps", type=int)
 
 

@@ -257,7 +257,7 @@ class _Checker:
         if broken:
             raise ControllerCheckError(
                 f"{where}: solve() claims success (no solver_error) but its {broken}; keep "
-                f"‖x_i − x_k‖ ≥ d_n and sd_o(x_i) ≥ r_c (MODEL.md §13) where x0 keeps them, "
+                f"‖x_i − x_k‖ ≥ d_n and sd_o(x_i) ≥ r_c (docs/model.md §13) where x0 keeps them, "
                 f"take no robot deeper inside r_c, or return Solution(..., "
                 f"solver_error=True)")
 
@@ -329,7 +329,7 @@ class _Checker:
             raise ControllerCheckError(
                 f"{where}: status optimal but x breaks clearance: a robot is within "
                 f"r_c = {before.params.clearance:g} of an obstacle by {clear_x:.3g}; an x that "
-                f"breaks sd_o(x_i) ≥ r_c is not optimal (MODEL.md §13)")
+                f"breaks sd_o(x_i) ≥ r_c is not optimal (docs/model.md §13)")
         if (status == "infeasible_start") != still_broken and not (
                 still_broken and earlier_than("infeasible_start")):
             raise ControllerCheckError(

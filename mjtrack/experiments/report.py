@@ -147,7 +147,7 @@ def reproduction(folder, summary: dict) -> Path:
     if "obstacles" in summary:
         sub = folder / "obstacles"
         sections.append("".join([
-            "<h2>Obstacles: cluttered-exp1 (MODEL.md §13)</h2>",
+            "<h2>Obstacles: cluttered-exp1 (docs/model.md §13)</h2>",
             f"<p>{meta['seeds']['obstacles']} paired runs per arm; hard line of sight in the "
             "simulator; the arms: the program blind to the obstacles, soft visibility "
             "without the per-robot bound of §12, and the §13 program (soft visibility with "

@@ -1,8 +1,8 @@
 name: cluttered-exp1
 description: >
-  The paper's first experiment among obstacles (MODEL.md section 13): a wall, two discs and a
+  The paper's first experiment among obstacles (docs/model.md section 13): a wall, two discs and a
   box, placed so that both robots start hidden from target 1 behind the wall; per-robot risk on
-  (rho3 = 0.002), as MODEL.md section 13 advises among obstacles. Everything else is
+  (rho3 = 0.002), as docs/model.md section 13 advises among obstacles. Everything else is
   paper-exp1's.
 sensors:
   - {name: h1, h: [1, 0], w: 1.8, lam: 0.1}

@@ -1,6 +1,6 @@
 name: mixed-team
 description: >
-  Robots with their own dynamics (MODEL.md section 14) among obstacles (section 13): three
+  Robots with their own dynamics (docs/model.md section 14) among obstacles (section 13): three
   differential-drive ground robots (Pioneer 3-DX defaults) and a quadrotor (Skydio X2
   defaults, 2.5 m up) with different sensor suites track two targets. A low wall (1.5 m)
   lies between the quadrotor and the targets, which it flies over and the ground robots must

@@ -2,7 +2,7 @@ name: paper-exp1
 description: >
   The paper's first experiment: two robots carrying all three sensor types track two targets.
   Printed parameters from the paper; the unprinted ones (paths, starts, Q, T, run length) as
-  chosen in MODEL.md section 11.
+  chosen in docs/model.md section 11.
 sensors:
   - {name: h1, h: [1, 0], w: 1.8, lam: 0.1}
   - {name: h2, h: [0, 1], w: 1.8, lam: 0.1}

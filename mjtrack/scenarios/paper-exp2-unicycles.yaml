@@ -1,7 +1,7 @@
 name: paper-exp2-unicycles
 description: >
   The paper's second experiment (paper-exp2) with every robot a differential-drive ground
-  robot (MODEL.md section 14, Pioneer 3-DX defaults: 1.2 m/s, so a reach of 0.12 m per
+  robot (docs/model.md section 14, Pioneer 3-DX defaults: 1.2 m/s, so a reach of 0.12 m per
   0.1 s step where the paper's points have d_m = 0.33 m), each starting with its heading
   towards the targets' side (+y). Everything else is paper-exp2's, but the physics step:
   10 ms, as in mixed-team, where the wheels' friction contacts are stepped (the platforms'

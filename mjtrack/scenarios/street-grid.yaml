@@ -1,7 +1,7 @@
 name: street-grid
 description: >
   Seven robots with heterogeneous sensor suites track four targets through a street grid
-  (MODEL.md section 13): nine 4 m city blocks with 3 m streets between them. One target
+  (docs/model.md section 13): nine 4 m city blocks with 3 m streets between them. One target
   circles the central block, one drives up the outer street on the right, one drives along a
   cross street, one wanders (a random walk that slides along the walls); per-robot risk on.
 sensors:

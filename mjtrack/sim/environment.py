@@ -86,7 +86,7 @@ class Environment:
         refused = inadmissible(problem, x)
         if refused:
             raise InputError("x", f"{refused.removeprefix('x ')} (N×2 positions within d_m,i "
-                                  f"of x0, MODEL.md §8, §14)")
+                                  f"of x0, docs/model.md §8, §14)")
         started = time.perf_counter()
         goals = self.task.target_goals(self.world, self.streams)
         motion = self.world.drive(np.asarray(x, dtype=float), goals, self.scenario.substeps)
