@@ -54,17 +54,6 @@ def slant_range(distances: np.ndarray, height: np.ndarray | None = None) -> np.n
     return np.sqrt(distances * distances + (np.asarray(height, dtype=float) ** 2)[:, None])
 
 
-def information_weights(
-    gamma: np.ndarray, sensors: SensorCatalogue, distances: np.ndarray
-) -> np.ndarray:
-    """W_ijl = Γ_il · w_l · exp(−λ_l · r_ij), the information of each scalar measurement.
-
-    ``distances`` is r_ij = ‖x_i − ê_j‖ (N×M); the result is N×M×U, zero for absent sensors.
-    """
-    return gamma[:, None, :] * measurement_information(sensors.w, sensors.lam,
-                                                       distances[:, :, None])
-
-
 def robot_gram(gamma: np.ndarray, sensors: SensorCatalogue) -> np.ndarray:
     """H_ijᵀ H_ij = Σ_{l∈γ_i} h_lᵀ h_l for every robot (N×p×p); it does not depend on j."""
     return np.einsum("il,lab->iab", gamma.astype(float), sensors.outer)
