@@ -1,8 +1,8 @@
-"""The README's picture, ``docs/images/paper-exp1.png``: one frame of a real run's video.
+"""The README's picture, ``docs/images/readme.png``: one frame of a real run's video.
 
-    .venv/bin/python docs/tools/readme_picture.py [--time 10] [--width 960]
+    .venv/bin/python docs/tools/readme_picture.py [--scenario mixed-team] [--time 8] [--width 960]
 
-Runs ``mjtrack run paper-exp1 --render`` (the video at its default size) into
+Runs ``mjtrack run SCENARIO --render`` (seed 0, the video at its default size) into
 ``renders/readme-picture/``, takes the frame at ``--time`` seconds of the video, scales it to
 ``--width`` pixels and writes it as an optimised 8-bit PNG. Rerun it whenever the videos
 change; the README and the docs show whatever the file holds.
@@ -17,17 +17,18 @@ import imageio.v2 as imageio
 from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[2]
-OUT = ROOT / "docs" / "images" / "paper-exp1.png"
+OUT = ROOT / "docs" / "images" / "readme.png"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--time", type=float, default=10.0, help="seconds into the video")
+    parser.add_argument("--scenario", default="mixed-team", help="a bundled scenario")
+    parser.add_argument("--time", type=float, default=8.0, help="seconds into the video")
     parser.add_argument("--width", type=int, default=960, help="the picture's width in pixels")
     args = parser.parse_args()
     log = ROOT / "renders" / "readme-picture"
     video = log.with_suffix(".mp4")
-    subprocess.run([sys.executable, "-m", "mjtrack", "run", "paper-exp1", "--out", str(log),
+    subprocess.run([sys.executable, "-m", "mjtrack", "run", args.scenario, "--out", str(log),
                     "--render", str(video), "--quiet"], check=True)
     reader = imageio.get_reader(video)
     frame = reader.get_data(round(args.time * reader.get_meta_data()["fps"]))
