@@ -4,7 +4,8 @@
 
 Runs ``mjtrack run SCENARIO --render`` (seed 0, the video at its default size) into
 ``renders/readme-picture/``, takes the frame at ``--time`` seconds of the video, scales it to
-``--width`` pixels and writes it as an optimised 8-bit PNG. Rerun it whenever the videos
+``--width`` pixels and writes it as an optimised PNG (full colour: a palette bands the risk
+fields). Rerun it whenever the videos
 change; the README and the docs show whatever the file holds.
 """
 
@@ -35,7 +36,7 @@ def main() -> None:
     image = Image.fromarray(frame)
     image = image.resize((args.width, round(image.height * args.width / image.width)),
                          Image.Resampling.LANCZOS)
-    image.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(OUT, optimize=True)
+    image.save(OUT, optimize=True)
     print(f"{OUT.relative_to(ROOT)}: {image.width}x{image.height}, frame at {args.time:g} s "
           f"of {video.relative_to(ROOT)}, {OUT.stat().st_size // 1024} KiB")
 
