@@ -292,7 +292,9 @@ def resolve(name_or_path) -> Path:
         if path.is_dir():
             raise InputError(str(path), "is a folder, not a scenario file")
         if not path.is_file():
-            raise InputError(str(path), "no such scenario file")
+            raise InputError(str(path), "is not a regular file (a device, a pipe or a socket), "
+                                        "not a scenario file" if exists
+                             else "no such scenario file")
         return path
     if bundled:
         return Path(str(resources.files("mjtrack.scenarios") / f"{name_or_path}.yaml"))

@@ -1,6 +1,7 @@
 """Scenario files: the bundled ones, and one clear error for each kind of bad input."""
 
 import copy
+import os
 
 import numpy as np
 import pytest
@@ -162,3 +163,12 @@ def test_a_folder_named_like_a_bundled_scenario_does_not_hide_it(tmp_path, monke
     with pytest.raises(InputError, match="is a folder, not a scenario file") as refused:
         scenarios.load("mine")
     assert refused.value.field == "mine"
+
+
+def test_a_file_that_exists_but_is_no_regular_file_is_not_called_missing(tmp_path):
+    """/dev/null was refused as "no such scenario file"; a missing file still is."""
+    with pytest.raises(InputError, match="is not a regular file") as refused:
+        scenarios.load(os.devnull)
+    assert refused.value.field == os.devnull
+    with pytest.raises(InputError, match="no such scenario file"):
+        scenarios.load(tmp_path / "missing.yaml")
