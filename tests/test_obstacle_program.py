@@ -4,7 +4,6 @@ clearance; analytic gradients against central differences."""
 
 import copy
 import json
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,7 +13,7 @@ from conftest import set_path
 from hypothesis import given, settings
 from mjtrack.controllers.base import STATUSES
 from test_gradients import central_difference, relative_error
-from test_properties import SETTINGS, contract, examples, mutated
+from test_properties import SETTINGS, contract, examples, mutated, on_step_file
 
 from mjtrack.cli import main
 from mjtrack.errors import InputError
@@ -308,10 +307,7 @@ STEP_WITH_OBSTACLES = with_obstacles(
 @settings(max_examples=examples(200), **SETTINGS)
 @given(data=mutated(STEP_WITH_OBSTACLES))
 def test_step_files_with_obstacles_evaluated_by_the_cli(data, capsys):
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "step.json"
-        path.write_text(json.dumps(data))
-        code = main(["step-eval", str(path)])
+    code = on_step_file("step-eval", data)
     captured = capsys.readouterr()
     answers = contract(code, captured, answers_on_success=True)
     assert code in (0, 2)
@@ -321,10 +317,7 @@ def test_step_files_with_obstacles_evaluated_by_the_cli(data, capsys):
 @settings(max_examples=examples(60), **SETTINGS)
 @given(data=mutated(STEP_WITH_OBSTACLES))
 def test_step_files_with_obstacles_solved_by_the_cli(data, capsys):
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "step.json"
-        path.write_text(json.dumps(data))
-        code = main(["solve-step", str(path)])
+    code = on_step_file("solve-step", data)
     captured = capsys.readouterr()
     answers = contract(code, captured, answers_on_success=True)
     if code != 2:

@@ -93,6 +93,14 @@ def mutated(draw, base):
     return data
 
 
+def on_step_file(command: str, data) -> int:
+    """``mjtrack COMMAND FILE``'s exit status, FILE a temporary step file holding ``data``."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "step.json"
+        path.write_text(json.dumps(data))
+        return main([command, str(path)])
+
+
 def contract(code: int, captured, *, answers_on_success=None) -> list:
     """The shared assertions; returns the answers parsed from standard output."""
     event(f"exit {code}")
@@ -157,10 +165,7 @@ def test_scenario_files_checked_by_the_cli(data, capsys):
 @settings(max_examples=examples(300), **SETTINGS)
 @given(data=mutated(STEP_DICT))
 def test_step_files_evaluated_by_the_cli(data, capsys):
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "step.json"
-        path.write_text(json.dumps(data))
-        code = main(["step-eval", str(path)])
+    code = on_step_file("step-eval", data)
     captured = capsys.readouterr()
     answers = contract(code, captured, answers_on_success=True)
     assert code in (0, 2)
