@@ -35,3 +35,19 @@ def set_path(path, value):
         node[path[-1]] = value
         return data
     return change
+
+
+def snopt_reference(paths) -> dict:
+    """SNOPT's objective and max_violation on each step file of ``paths``, by file name (what
+    the modules that hold scp to SNOPT record, run as scripts, so that their tests need no
+    drake)."""
+    from mjtrack import controllers
+    from mjtrack.model.problem import StepProblem
+
+    out = {}
+    for path in paths:
+        problem = StepProblem.load(path)
+        result = controllers.create("snopt", problem.n_robots, problem.n_targets).plan(problem)
+        out[path.name] = {"objective": result.evaluation.objective,
+                          "max_violation": result.evaluation.max_violation}
+    return out

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import snopt_reference
 from mjtrack.controllers.scp import ExactSCPController, SCPController
 
 from mjtrack import controllers
@@ -128,19 +129,8 @@ def test_a_fresh_process_loads_the_kernels_from_the_cache():
     assert result.stderr == ""
 
 
-def snopt_reference() -> dict:
-    """SNOPT's answer on every step file (what :data:`SNOPT_FILE` holds)."""
-    out = {}
-    for path in STEPS:
-        problem = StepProblem.load(path)
-        result = controllers.create("snopt", problem.n_robots, problem.n_targets).plan(problem)
-        out[path.name] = {"objective": result.evaluation.objective,
-                          "max_violation": result.evaluation.max_violation}
-    return out
-
-
 if __name__ == "__main__":
-    SNOPT_FILE.write_text(json.dumps(snopt_reference(), indent=1) + "\n")
+    SNOPT_FILE.write_text(json.dumps(snopt_reference(STEPS), indent=1) + "\n")
 
 
 def test_scp_exact_from_the_command_line(capsys):

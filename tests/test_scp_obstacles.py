@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import snopt_reference
 from mjtrack.controllers.scp import SCPController, _clearance_rows
 
 from mjtrack import controllers
@@ -141,16 +142,5 @@ def test_an_episode_under_scp_keeps_clear_of_every_obstacle(name, steps):
     assert team.obstacles is not None
 
 
-def snopt_reference() -> dict:
-    """SNOPT's answer on every step file (what :data:`SNOPT_FILE` holds)."""
-    out = {}
-    for path in STEPS:
-        problem = StepProblem.load(path)
-        result = controllers.create("snopt", problem.n_robots, problem.n_targets).plan(problem)
-        out[path.name] = {"objective": result.evaluation.objective,
-                          "max_violation": result.evaluation.max_violation}
-    return out
-
-
 if __name__ == "__main__":
-    SNOPT_FILE.write_text(json.dumps(snopt_reference(), indent=1) + "\n")
+    SNOPT_FILE.write_text(json.dumps(snopt_reference(STEPS), indent=1) + "\n")
