@@ -86,20 +86,29 @@ def hard_deficits(problem: StepProblem, x: np.ndarray) -> dict[str, np.ndarray]:
             "clearance": np.zeros(0) if clearance is None else -clearance}
 
 
-def hard_violations(problem: StepProblem, x: np.ndarray) -> dict[str, float]:
-    """The largest of each of :func:`hard_deficits` (0 where every element holds)."""
+def hard_violations(problem: StepProblem, x: np.ndarray,
+                    deficits: dict[str, np.ndarray] | None = None) -> dict[str, float]:
+    """The largest of each of :func:`hard_deficits` (0 where every element holds);
+    ``deficits`` are those at x when the caller has computed them."""
+    if deficits is None:
+        deficits = hard_deficits(problem, x)
     return {name: float(max(0.0, deficit.max())) if deficit.size else 0.0
-            for name, deficit in hard_deficits(problem, x).items()}
+            for name, deficit in deficits.items()}
 
 
-def worsened(problem: StepProblem, x: np.ndarray) -> str:
+def worsened(problem: StepProblem, x: np.ndarray, start: dict | None = None,
+             at_x: dict | None = None) -> str:
     """'' when x keeps every pair's spacing and every robot's clearance that x0 kept, and
     takes no robot deeper inside r_c of an obstacle than x0 was; else which one and by how
     much. Judged element by element, so that a robot that starts too close to a wall does not
     excuse another's driving into one. (A pair that x0 already brought closer than d_n may
     close further: trading one pair's spacing for another's is how a team leaves a bunched
-    start, ``infeasible_start``.)"""
-    start, at_x = hard_deficits(problem, problem.robots), hard_deficits(problem, x)
+    start, ``infeasible_start``.) ``start`` and ``at_x`` are :func:`hard_deficits` at x0 and
+    at x when the caller has computed them."""
+    if start is None:
+        start = hard_deficits(problem, problem.robots)
+    if at_x is None:
+        at_x = hard_deficits(problem, x)
     for name in at_x:
         broke = start[name] > SPACING_TOLERANCE
         if name == "spacing":
@@ -120,15 +129,17 @@ def worsened(problem: StepProblem, x: np.ndarray) -> str:
 
 
 def settle_status(problem: StepProblem, x: np.ndarray, solution: Solution,
-                  at_x: dict[str, float] | None = None) -> str:
+                  at_x: dict[str, float] | None = None, held: str | None = None) -> str:
     """The first status of :data:`STATUSES` after ``controller_error`` that applies to an
     admissible answer, settled from the exact evaluation at x and x0 whatever the solution
     claims: an x that breaks a pair's spacing or a robot's clearance that x0 kept, or takes
     a robot deeper inside r_c (:func:`worsened`), is ``solver_error`` (the solve failed to
     keep what it started with), one that still breaks a constraint x0 broke is
-    ``infeasible_start``; neither is ever ``optimal``. ``at_x`` is :func:`hard_violations`
-    at x when the caller has computed it."""
-    if solution.solver_error or worsened(problem, x):
+    ``infeasible_start``; neither is ever ``optimal``. ``at_x`` and ``held`` are
+    :func:`hard_violations` and :func:`worsened` at x when the caller has computed them."""
+    if held is None:
+        held = worsened(problem, x)
+    if solution.solver_error or held:
         return "solver_error"
     if at_x is None:
         at_x = hard_violations(problem, x)
@@ -256,18 +267,18 @@ class Controller(abc.ABC):
         flags = Solution(x, solver_error=bool(solution.solver_error),
                          max_iterations=bool(solution.max_iterations))
         diagnostics = _diagnostics(solution.diagnostics)
-        held = worsened(problem, x)
+        # The move excess and the hard constraints' deficits at x0 and x serve the hold, the
+        # status and the answer's max_violation alike: computed once.
+        start, deficits = hard_deficits(problem, problem.robots), hard_deficits(problem, x)
+        held = worsened(problem, x, start, deficits)
         if held:
             # x0 keeps every constraint x0 kept and breaks none further: the best admissible
             # move left when the solve's own does not
-            x = hold_position(problem)
-            excess = 0.0
+            x, deficits, excess = hold_position(problem), start, 0.0
             diagnostics = {**diagnostics, "held": f"{held}: held at x0"}
-        # The move excess and hard violations at x serve the admissibility check, the status
-        # and the answer's max_violation alike: computed once.
-        at_x = hard_violations(problem, x)
+        at_x = hard_violations(problem, x, deficits)
         worst = max(0.0, excess, *at_x.values())
-        status = "solver_error" if held else settle_status(problem, x, flags, at_x)
+        status = "solver_error" if held else settle_status(problem, x, flags, at_x, held)
         return StepResult(x=x, status=status, solve_time_s=elapsed,
                           evaluation=problem.evaluate(x, max_violation=worst),
                           iterations=int(iterations), diagnostics=diagnostics)
