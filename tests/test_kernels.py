@@ -3,9 +3,11 @@ they compile — among obstacles (MODEL.md §13) and for robots above the target
 the C bindings of the compiled QP backends (controllers.qp_kernel) against the solvers' own
 Python interfaces."""
 
+import functools
 from pathlib import Path
 
 import daqp
+import numba
 import numpy as np
 import osqp
 import pytest
@@ -129,19 +131,42 @@ def test_values_and_gradients_match_the_numpy_model(problem):
             close(terms.grad_clearance[0], lin.grad_clearance)
 
 
+@functools.cache
+def elementary_functions_agree() -> bool:
+    """Whether numba's exp, log and log1p round as numpy's do on this machine. numpy picks its
+    kernels by CPU (on AVX-512 its exp and log are SVML's, which differ from the C library's
+    that numba calls by an ulp on a few inputs in a hundred), so the same operations are
+    equal to the last bit only where the two agree."""
+    @numba.njit
+    def compiled_functions(v):
+        return np.exp(v), np.log(np.abs(v)), np.log1p(np.abs(v))
+
+    v = np.random.default_rng(0).normal(scale=8.0, size=4096)
+    return all(np.array_equal(a, b) for a, b in zip(
+        compiled_functions(v), (np.exp(v), np.log(np.abs(v)), np.log1p(np.abs(v))), strict=True))
+
+
 @pytest.mark.parametrize("problem", obstacle_instances())
 def test_obstacle_terms_are_the_numpy_models_to_the_last_bit(problem):
     """d, ∇d, sd_o and the soft visibility (summed over the obstacles in order, as the numpy
-    model sums them) are computed by the same operations: equal, not merely close."""
+    model sums them) are computed by the same operations: equal, not merely close, where
+    numba's elementary functions round as numpy's do; elsewhere within a few roundings
+    (1e-15 of each array's largest entry)."""
+    agree = elementary_functions_agree()
     for x in points(problem):
         _, terms = kernel_terms(problem, x)
         lin = problem.linearise(x)
-        assert np.array_equal(terms.sight[0], lin.sight_clearance)
-        assert np.array_equal(terms.grad_sight[0], lin.grad_sight_clearance)
-        assert np.array_equal(terms.log_v[0], lin.log_visibility)
-        assert np.array_equal(terms.grad_log_v[0], lin.grad_log_visibility)
+        pairs = [(terms.sight[0], lin.sight_clearance),
+                 (terms.grad_sight[0], lin.grad_sight_clearance),
+                 (terms.log_v[0], lin.log_visibility),
+                 (terms.grad_log_v[0], lin.grad_log_visibility)]
         if problem.clearance_rows.count:
-            assert np.array_equal(terms.clearance[0], lin.clearance)
+            pairs.append((terms.clearance[0], lin.clearance))
+        for kernel, reference in pairs:
+            if agree:
+                assert np.array_equal(kernel, reference)
+            else:
+                close(kernel, reference, rtol=1e-15)
 
 
 @pytest.mark.parametrize("problem", instances())
