@@ -4,6 +4,7 @@ is not the checkout, with the bundled scenarios and models found as package data
 
 import json
 import os
+import re
 import site
 import subprocess
 import sys
@@ -26,8 +27,8 @@ def installed(tmp_path_factory):
     site-packages through a .pth line (which adds their folder to sys.path but runs none of
     the .pth files there, so this checkout's editable install stays out)."""
     build = tmp_path_factory.mktemp("wheel")
-    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(build), str(ROOT)], ROOT, os.environ)
+    built = run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-v",
+                 "-w", str(build), str(ROOT)], ROOT, os.environ)
     wheel = next(build.glob("mjtrack-*.whl"))
     venv = build / "venv"
     run([sys._base_executable, "-m", "venv", str(venv)], build, os.environ)
@@ -39,11 +40,18 @@ def installed(tmp_path_factory):
     run([str(python), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
         build, os.environ)
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
-    return wheel, venv, env
+    return wheel, venv, env, built.stdout + built.stderr
+
+
+def test_building_the_wheel_prints_no_setuptools_warning(installed):
+    """The configuration is one setuptools accepts as it is: no deprecated licence table, no
+    package folder left out of ``packages`` (each printed a warning on every install)."""
+    *_, output = installed
+    assert not re.search(r"Setuptools\w*Warning|would be ignored", output), output[-3000:]
 
 
 def test_the_wheel_carries_the_scenarios_the_models_and_the_licence(installed):
-    wheel, _, _ = installed
+    wheel, *_ = installed
     names = set(zipfile.ZipFile(wheel).namelist())
     bundled = {path.relative_to(ROOT / "mjtrack").as_posix()
                for path in (ROOT / "mjtrack" / "scenarios").glob("*.yaml")}
@@ -56,7 +64,7 @@ def test_the_wheel_carries_the_scenarios_the_models_and_the_licence(installed):
 
 def test_the_installed_package_runs_every_command_from_another_folder(installed,
                                                                       tmp_path):
-    _, venv, env = installed
+    _, venv, env, _ = installed
     mjtrack = str(venv / "bin" / "mjtrack")
     where = run([str(venv / "bin" / "python"), "-c", "import mjtrack; print(mjtrack.__file__)"],
                 tmp_path, env).stdout.strip()
