@@ -56,7 +56,8 @@ run-demo:
 	$(VENV)/bin/mjtrack run paper-exp1 --out $(DEMO_OUT) --render $(DEMO_OPTIONS)
 
 # The suite in parallel (a worker per core, at most four): about half the wall time on two.
-PYTEST := -m pytest -q -n auto --maxprocesses 4
+# loadgroup keeps a module's xdist_group (the wheel's venv, built once) on one worker.
+PYTEST := -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
 test: setup
 	$(PYTHON) $(PYTEST)

@@ -210,6 +210,7 @@ def test_bad_ensemble_input_names_the_field(call, field):
     assert error.value.field == field
 
 
+@pytest.mark.long
 def test_reduced_reproduce_all_writes_every_figure_and_field(tmp_path):
     bars = {}
 

@@ -128,6 +128,7 @@ def test_sigterm_to_compare_leaves_no_worker_and_no_resource_tracker(tmp_path,
     assert _tagged(tag) == [], "processes of the command outlived it"
 
 
+@pytest.mark.long
 def test_a_plugin_that_kills_its_worker_fails_its_own_runs_only(tmp_path):
     """In compare, a plug-in arm that killed its worker made the other arms' runs fail."""
     child, _ = _child(["compare", "paper-exp1", "--arm", "good=--controller hold",
@@ -143,6 +144,7 @@ def test_a_plugin_that_kills_its_worker_fails_its_own_runs_only(tmp_path):
     assert result["paper-exp1"]["bad"]["failed_runs"] == 3
 
 
+@pytest.mark.long
 @settings(max_examples=5, deadline=None)
 @given(signum=st.sampled_from([signal.SIGINT, signal.SIGTERM, signal.SIGHUP]),
        step=st.integers(1, 8))

@@ -13,6 +13,10 @@ import zipfile
 import pytest
 from conftest import ROOT
 
+# One worker builds the wheel and its venv once; the first use of the installed package
+# compiles scp's kernels (about a minute of CPU), so the module starts first.
+pytestmark = [pytest.mark.long, pytest.mark.xdist_group("wheel")]
+
 
 def run(command, cwd, env):
     done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True,
