@@ -6,9 +6,30 @@ import pytest
 
 import mjtrack  # noqa: F401 - before any test module imports mujoco: it picks MUJOCO_GL
 from mjtrack import scenario as scenarios
+from mjtrack import style
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "long: a test of 15 s or more, started first")
+    config.addinivalue_line("markers", "vector_figures: figures written as SVG and PDF too")
+
+
+def pytest_collection_modifyitems(items):
+    """The long tests first: on two workers, one that started last would leave the other idle
+    for most of its length (the wheel's test, two minutes, was the last collected)."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
+@pytest.fixture(autouse=True)
+def png_figures_only(request, monkeypatch):
+    """Figures as PNG only in this process, except in the tests marked ``vector_figures``
+    (which hold the SVG and PDF copies): the copies take most of a run's figure time, the
+    PDF's TrueType subsetting above all, and the suite's other tests save hundreds."""
+    if request.node.get_closest_marker("vector_figures") is None:
+        monkeypatch.setattr(style, "FORMATS", (".png",))
 
 
 @pytest.fixture

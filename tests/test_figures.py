@@ -14,6 +14,9 @@ from mjtrack import scenario as scenarios
 from mjtrack.experiments import figures
 from mjtrack.sim.episode import run_episode
 
+pytestmark = pytest.mark.vector_figures
+
+
 UNIT = ("[m]", "[m²]", "[ms]", "[m⁻²]", "control step", "\\Delta", "sensors lost", "O_\\Pi",
         "probability per step")
 """What an axis label names: a unit, or a count or a quantity without one (Δ, a

@@ -18,6 +18,9 @@ from mjtrack.experiments.compare import Comparison, parse_arms
 from mjtrack.experiments.ensemble import format_stat
 from mjtrack.experiments.reproduce import Reproduction
 
+pytestmark = pytest.mark.vector_figures
+
+
 STEPS = 6
 CHROMIUM = shutil.which("chromium")
 
